@@ -1,0 +1,280 @@
+"""Checks on a ``MultibodyPlant`` that each actuator sees a pure inertia.
+
+The paper's mechanical claim: after redesign, in actuator coordinates φ = T q
+the mass matrix is diagonal and constant and gravity does no work, so motor i
+obeys τ_i = I_i φ̈_i. With φ = T q (T square and invertible over the actuated
+joints) kinetic energy and virtual work give
+
+    M_φ(q) = T⁻ᵀ M_q(q) T⁻¹,      g_φ(q) = T⁻ᵀ g_q(q),
+
+where M_q is Drake's ``CalcMassMatrix`` and g_q its
+``CalcGravityGeneralizedForces``. :func:`check_decoupling` evaluates both at
+configurations sampled uniformly within the joint limits (and at the nominal
+configuration q = 0) and compares:
+
+* off-diagonal entries of M_φ against ``inertia_rtol × I_max`` (kg·m²);
+* each diagonal entry's change from its nominal value against the same;
+* gravity torques |g_φ| against ``gravity_rtol × τ_ref`` (N·m), where
+  τ_ref = |g| √(m I_max): the weight of the moving mass m at a lever arm equal
+  to the radius of gyration √(I_max / m) of the largest actuator inertia — the
+  size of the gravity torque an unbalanced arm of that mass and inertia carries.
+
+I_max is the largest diagonal entry of M_φ over the samples. If the Coriolis
+terms are to vanish too, M_φ must be constant, which the second test checks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from decoupled.errors import InputError, ModelError
+from decoupled.models.actuator_map import ActuatorMap, default_actuator_map
+
+DEFAULT_SAMPLES = 100
+DEFAULT_SEED = 0
+DEFAULT_INERTIA_RTOL = 1e-6
+DEFAULT_GRAVITY_RTOL = 1e-6
+
+CONDITIONS = ("off_diagonal", "inertia_variation", "gravity_torque")
+"""The three conditions, in the order they are reported."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """One condition's outcome: its largest value over the samples, the
+    tolerance it was held to (same unit), and where the largest value occurred.
+
+    ``entry`` names the actuators involved: two for an off-diagonal inertia,
+    one otherwise. ``configuration`` is the joint configuration (rad, ordered
+    as the report's ``joint_names``)."""
+
+    name: str
+    unit: str
+    value: float
+    tolerance: float
+    entry: tuple[str, ...]
+    configuration: tuple[float, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.value <= self.tolerance
+
+    def to_dict(self) -> dict:
+        return {"value": self.value, "tolerance": self.tolerance, "unit": self.unit,
+                "ok": self.ok, "entry": list(self.entry),
+                "configuration_rad": list(self.configuration),
+                "configuration_deg": [math.degrees(q) for q in self.configuration]}
+
+
+@dataclasses.dataclass(frozen=True)
+class DecouplingReport:
+    """Outcome of :func:`check_decoupling` (SI units).
+
+    ``actuator_inertias`` are the diagonal of M_φ at the nominal configuration
+    (kg·m², ordered as ``actuator_names``); the ``max_*`` fields are the
+    largest values over all samples of |M_φ,ij| (i ≠ j, kg·m²),
+    |M_φ,ii(q) − M_φ,ii(q_nominal)| (kg·m²) and |g_φ,i| (N·m).
+    """
+
+    actuator_names: tuple[str, ...]
+    joint_names: tuple[str, ...]
+    actuator_inertias: tuple[float, ...]
+    off_diagonal: Condition
+    inertia_variation: Condition
+    gravity_torque: Condition
+    samples: int
+    seed: int
+    nominal_configuration: tuple[float, ...]
+    gravity_torque_scale: float
+
+    @property
+    def decoupled(self) -> bool:
+        return all(condition.ok for condition in self.conditions)
+
+    @property
+    def conditions(self) -> tuple[Condition, Condition, Condition]:
+        return (self.off_diagonal, self.inertia_variation, self.gravity_torque)
+
+    @property
+    def failed(self) -> tuple[str, ...]:
+        """Names of the conditions that fail (see ``CONDITIONS``)."""
+        return tuple(c.name for c in self.conditions if not c.ok)
+
+    @property
+    def max_off_diagonal(self) -> float:
+        return self.off_diagonal.value
+
+    @property
+    def max_inertia_variation(self) -> float:
+        return self.inertia_variation.value
+
+    @property
+    def max_gravity_torque(self) -> float:
+        return self.gravity_torque.value
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dict: the headline keys first, then the details."""
+        return {
+            "decoupled": self.decoupled,
+            "actuator_inertias": list(self.actuator_inertias),
+            "max_off_diagonal": self.max_off_diagonal,
+            "max_inertia_variation": self.max_inertia_variation,
+            "max_gravity_torque": self.max_gravity_torque,
+            "samples": self.samples,
+            "seed": self.seed,
+            "actuator_names": list(self.actuator_names),
+            "joint_names": list(self.joint_names),
+            "nominal_configuration_rad": list(self.nominal_configuration),
+            "failed": list(self.failed),
+            "tolerances": {c.name: c.tolerance for c in self.conditions},
+            "gravity_torque_scale": self.gravity_torque_scale,
+            "conditions": {c.name: c.to_dict() for c in self.conditions},
+        }
+
+
+def check_decoupling(plant, actuator_map: ActuatorMap | None = None, *,
+                     samples: int = DEFAULT_SAMPLES, seed: int = DEFAULT_SEED,
+                     inertia_rtol: float = DEFAULT_INERTIA_RTOL,
+                     gravity_rtol: float = DEFAULT_GRAVITY_RTOL) -> DecouplingReport:
+    """Checks that ``plant`` is dynamically decoupled in actuator coordinates.
+
+    ``plant`` is a finalized ``MultibodyPlant`` whose every degree of freedom
+    is a revolute joint driven through ``actuator_map`` (None: T = identity
+    over the plant's actuators). ``samples`` configurations (≥ 1, the first
+    one nominal: q = 0, clipped into the joint limits) are drawn uniformly
+    within the joint limits (±π for an unbounded side) with ``seed``.
+    Tolerances are relative; see the module docstring.
+
+    Raises InputError for bad arguments and ModelError for a plant the check
+    cannot handle (not finalized, a non-revolute or unactuated degree of
+    freedom, an actuator map that does not match).
+    """
+    samples = _positive_int(samples, "samples")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    for value, name in ((inertia_rtol, "inertia_rtol"), (gravity_rtol, "gravity_rtol")):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise InputError(f"{name} must be a finite number >= 0, got {value!r}")
+    if not plant.is_finalized():
+        raise ModelError("the plant must be finalized before the check")
+    if actuator_map is None:
+        if plant.num_actuators() == 0:
+            raise ModelError("the plant has no actuators")
+        actuator_map = default_actuator_map(plant)
+    actuator_map.validate(plant, "plant")
+    joints = _all_degrees_of_freedom(plant, actuator_map)
+
+    lower = np.array([joint.position_lower_limits()[0] for joint in joints])
+    upper = np.array([joint.position_upper_limits()[0] for joint in joints])
+    configurations = _sample_configurations(lower, upper, samples, seed)
+    mass_matrices, gravity_torques, moving_mass, gravity = _evaluate(
+        plant, joints, actuator_map.matrix, configurations)
+    return _report(actuator_map, configurations, mass_matrices, gravity_torques,
+                   moving_mass, gravity, samples, seed, inertia_rtol, gravity_rtol)
+
+
+def _positive_int(value, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise InputError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _all_degrees_of_freedom(plant, actuator_map: ActuatorMap) -> list:
+    """The map's joints, after checking they are every degree of freedom."""
+    joints = [plant.GetJointByName(name) for name in actuator_map.joint_names]
+    for joint in joints:
+        if joint.type_name() != "revolute":
+            raise ModelError(f"joint '{joint.name()}' is {joint.type_name()}: the check "
+                             "handles revolute joints only")
+    mapped = {joint.index() for joint in joints}
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() > 0 and index not in mapped:
+            raise ModelError(f"joint '{joint.name()}' ({joint.type_name()}) has no "
+                             "actuator: every degree of freedom must be actuated (a URDF "
+                             "without a joint to the world is floating)")
+    if plant.num_velocities() != len(joints) or plant.num_positions() != len(joints):
+        raise ModelError("every degree of freedom of the plant must be one actuated "
+                         "revolute joint")
+    return joints
+
+
+def _sample_configurations(lower, upper, samples: int, seed: int) -> np.ndarray:
+    """``samples`` × n joint configurations (rad); row 0 is the nominal one."""
+    low = np.where(np.isfinite(lower), lower, np.where(np.isfinite(upper), upper - 2 * np.pi,
+                                                      -np.pi))
+    high = np.where(np.isfinite(upper), upper, low + 2 * np.pi)
+    nominal = np.clip(0.0, low, high)
+    rng = np.random.default_rng(seed)
+    random = low + (high - low) * rng.random((samples - 1, len(low)))
+    return np.vstack([nominal, random])
+
+
+def _evaluate(plant, joints, T, configurations):
+    """M_φ and g_φ at each configuration, one context reused throughout."""
+    context = plant.CreateDefaultContext()
+    positions = [joint.position_start() for joint in joints]
+    velocities = [joint.velocity_start() for joint in joints]
+    T_inverse = np.linalg.inv(T)
+    q = plant.GetPositions(context).copy()
+    n = len(joints)
+    mass_matrices = np.empty((len(configurations), n, n))
+    gravity_torques = np.empty((len(configurations), n))
+    selection = np.ix_(velocities, velocities)
+    for k, configuration in enumerate(configurations):
+        q[positions] = configuration
+        plant.SetPositions(context, q)
+        mass_matrices[k] = plant.CalcMassMatrix(context)[selection]
+        gravity_torques[k] = plant.CalcGravityGeneralizedForces(context)[velocities]
+    mass_matrices = T_inverse.T @ mass_matrices @ T_inverse
+    gravity_torques = gravity_torques @ T_inverse
+    gravity = float(np.linalg.norm(plant.gravity_field().gravity_vector()))
+    return mass_matrices, gravity_torques, _moving_mass(plant, context), gravity
+
+
+def _moving_mass(plant, context) -> float:
+    """Total mass (kg) of the bodies not welded to the world."""
+    from pydrake.multibody.tree import BodyIndex
+
+    welded = {int(body.index()) for body in plant.GetBodiesWeldedTo(plant.world_body())}
+    return sum(plant.get_body(BodyIndex(i)).get_mass(context)
+               for i in range(plant.num_bodies()) if i not in welded)
+
+
+def _report(actuator_map, configurations, mass_matrices, gravity_torques, moving_mass,
+            gravity, samples, seed, inertia_rtol, gravity_rtol) -> DecouplingReport:
+    names = actuator_map.names
+    n = len(names)
+    diagonals = np.diagonal(mass_matrices, axis1=1, axis2=2)
+    largest_inertia = float(np.max(np.abs(diagonals)))
+    inertia_tolerance = inertia_rtol * largest_inertia
+    gravity_scale = gravity * math.sqrt(largest_inertia * moving_mass)
+
+    def configuration(k: int) -> tuple[float, ...]:
+        return tuple(float(x) for x in configurations[k])
+
+    off = np.abs(mass_matrices) * (1 - np.eye(n))
+    k, i, j = np.unravel_index(np.argmax(off), off.shape)
+    i, j = sorted((i, j))
+    off_diagonal = Condition("off_diagonal", "kg·m²", float(off[k, i, j]),
+                             inertia_tolerance, (names[i], names[j]), configuration(k))
+
+    variation = np.abs(diagonals - diagonals[0])
+    k, i = np.unravel_index(np.argmax(variation), variation.shape)
+    inertia_variation = Condition("inertia_variation", "kg·m²", float(variation[k, i]),
+                                  inertia_tolerance, (names[i],), configuration(k))
+
+    torque = np.abs(gravity_torques)
+    k, i = np.unravel_index(np.argmax(torque), torque.shape)
+    gravity_torque = Condition("gravity_torque", "N·m", float(torque[k, i]),
+                               gravity_rtol * gravity_scale, (names[i],), configuration(k))
+
+    return DecouplingReport(
+        actuator_names=tuple(names), joint_names=actuator_map.joint_names,
+        actuator_inertias=tuple(float(x) for x in diagonals[0]),
+        off_diagonal=off_diagonal, inertia_variation=inertia_variation,
+        gravity_torque=gravity_torque, samples=samples, seed=int(seed),
+        nominal_configuration=configuration(0), gravity_torque_scale=gravity_scale)

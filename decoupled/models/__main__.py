@@ -1,0 +1,21 @@
+"""``python -m decoupled.models [--out DIR]``: regenerate the bundled URDFs."""
+
+import argparse
+import sys
+
+from decoupled.models.bundled import write_bundled
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m decoupled.models",
+                                     description="Write the bundled URDF models.")
+    parser.add_argument("--out", help="directory to write into (default: the "
+                        "repository's urdf/ folder)")
+    args = parser.parse_args(argv)
+    for path in write_bundled(args.out):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,205 @@
+"""Loads a URDF into a continuous ``MultibodyPlant``, strictly.
+
+Drake's URDF parser only warns about many problems and carries on; a
+physically impossible inertia, for one, is replaced by a different valid one,
+so the plant would simulate another robot. Here Drake's warnings are errors
+(``Parser.SetStrictParsing``), and every failure becomes a :class:`ModelError`
+that names the file and the problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from decoupled.errors import ModelError
+from decoupled.models.actuator_map import (
+    NAMESPACE, ActuatorMap, actuated_joint_names, default_actuator_map, read_actuator_map)
+from decoupled.models.bundled import BUNDLED_MODELS, bundled_path
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class JointLimits:
+    """Limits of the actuated joints, ordered as ``names``: positions (rad),
+    speeds (rad/s) and the effort limits of their Drake actuators (N·m).
+    Unbounded entries are ±inf."""
+
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "names", tuple(self.names))
+        for field in ("lower", "upper", "velocity", "effort"):
+            array = np.array(getattr(self, field), dtype=float)
+            array.setflags(write=False)
+            object.__setattr__(self, field, array)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LoadedModel:
+    """A finalized continuous plant (time step 0) with one model in it.
+
+    ``welded_base`` names the link that the loader welded to the world because
+    the URDF left it free (None if the URDF fixes its base itself).
+    """
+
+    name: str
+    path: Path
+    plant: object  # pydrake.multibody.plant.MultibodyPlant
+    model_instance: object  # pydrake.multibody.tree.ModelInstanceIndex
+    actuator_map: ActuatorMap
+    joint_limits: JointLimits
+    welded_base: str | None = None
+
+
+def resolve_path(name_or_path) -> Path:
+    """The file of a bundled model name (see ``BUNDLED_MODELS``) or a path."""
+    text = str(name_or_path)
+    if text in BUNDLED_MODELS:
+        path = bundled_path(text)
+        if not path.is_file():
+            raise ModelError(f"bundled model '{text}' is missing: expected {path} "
+                             "(bundled models live in the repository's urdf/ folder)")
+        return path
+    path = Path(name_or_path).expanduser()
+    if not path.is_file():
+        what = "is a directory, not a URDF file" if path.is_dir() else "no such file"
+        raise ModelError(f"{path}: {what} (bundled models: {', '.join(BUNDLED_MODELS)})")
+    return path
+
+
+def load_model(name_or_path) -> LoadedModel:
+    """Parses a URDF (path or bundled model name) into a finalized continuous
+    ``MultibodyPlant`` and returns it with its actuator map and joint limits.
+
+    Raises ModelError for a missing file, malformed XML, anything Drake's
+    parser warns about (e.g. a non-physical inertia), a model without
+    actuators, or an actuator map that does not match the actuated joints.
+    """
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    path = resolve_path(name_or_path)
+    source = str(path)
+    root = _read_xml(path)
+
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    parser.SetStrictParsing()
+    try:
+        instances = parser.AddModels(file_name=source)
+    except RuntimeError as e:
+        raise ModelError(_explain_drake_error(str(e), path)) from None
+    if len(instances) != 1:
+        raise ModelError(f"{source}: expected one model, Drake found {len(instances)}")
+    instance = instances[0]
+    welded_base = _weld_free_base(plant, instance, source)
+    plant.Finalize()
+
+    if plant.num_actuators() == 0:
+        raise ModelError(f"{source}: the model has no actuators; Drake creates them only "
+                         "from <transmission> elements (one per driven joint)")
+    actuated = actuated_joint_names(plant)
+    actuator_map = read_actuator_map(root, actuated, source) or default_actuator_map(plant)
+    actuator_map.validate(plant, source)
+    return LoadedModel(
+        name=plant.GetModelInstanceName(instance), path=path, plant=plant,
+        model_instance=instance, actuator_map=actuator_map,
+        joint_limits=joint_limits(plant, actuator_map.joint_names),
+        welded_base=welded_base)
+
+
+def joint_limits(plant, joint_names) -> JointLimits:
+    """Limits of single-degree-of-freedom ``joint_names`` in a finalized plant."""
+    efforts = {plant.get_joint_actuator(i).joint().name():
+               plant.get_joint_actuator(i).effort_limit()
+               for i in plant.GetJointActuatorIndices()}
+    joints = [plant.GetJointByName(name) for name in joint_names]
+    return JointLimits(
+        names=tuple(joint_names),
+        lower=[joint.position_lower_limits()[0] for joint in joints],
+        upper=[joint.position_upper_limits()[0] for joint in joints],
+        velocity=[joint.velocity_upper_limits()[0] for joint in joints],
+        effort=[efforts.get(joint.name(), np.inf) for joint in joints])
+
+
+def _read_xml(path: Path) -> ET.Element:
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        line, column = e.position
+        problem = _first_clause(str(e))
+        if problem == "unbound prefix":
+            problem += (" (the decoupled: elements need xmlns:decoupled="
+                        f"\"{NAMESPACE}\" on <robot>)")
+        raise ModelError(f"{path}: malformed XML at line {line}, column {column + 1}: "
+                         f"{problem}") from None
+    except OSError as e:
+        raise ModelError(f"{path}: cannot read: {e.strerror}") from None
+    if root.tag != "robot":
+        raise ModelError(f"{path}: not a URDF: the root element is <{root.tag}>, "
+                         "not <robot>")
+    return root
+
+
+def _first_clause(message: str) -> str:
+    return message.split(":")[0]
+
+
+_DRAKE_LOCATION = re.compile(r"^(?P<file>.*?):(?P<line>\d+): (?:error|warning): ")
+
+
+def _explain_drake_error(message: str, path: Path) -> str:
+    """Drake's ``file:line: error: ...`` as one line that names the file, the
+    line and, for an inertia, the link."""
+    match = _DRAKE_LOCATION.match(message)
+    line = int(match["line"]) if match else 0
+    detail = message[match.end():] if match else message
+    detail = " ".join(detail.split())
+    where = f"{path}: line {line}" if line else str(path)
+    if "inertia" in detail.lower():
+        link = _enclosing_link(path, line)
+        moments = re.search(r"principal moments of inertia: ([-\d.e+ ]+?) do not", detail)
+        what = f"link '{link}' has a non-physical inertia" if link else "non-physical inertia"
+        if moments:
+            values = ", ".join(moments[1].split())
+            what += (f": principal moments ({values}) kg·m² violate the triangle "
+                     "inequality (each must be at most the sum of the other two)")
+        else:
+            what += f": {detail}"
+        return (f"{where}: {what}; Drake would silently substitute a different "
+                "inertia, so the model is rejected")
+    return f"{where}: {detail}"
+
+
+def _enclosing_link(path: Path, line: int) -> str | None:
+    """Name of the last ``<link name=...>`` opened at or before ``line``."""
+    if line <= 0:
+        return None
+    text = path.read_text(encoding="utf-8", errors="replace").splitlines()[:line]
+    names = re.findall(r"<link\s+name\s*=\s*[\"']([^\"']+)[\"']", "\n".join(text))
+    return names[-1] if names else None
+
+
+def _weld_free_base(plant, instance, source: str) -> str | None:
+    """Welds the model's root link to the world if no joint attaches it (a
+    manipulator URDF without a ``world`` link). Returns its name, or None."""
+    children = {plant.get_joint(j).child_body().index()
+                for j in plant.GetJointIndices(instance)}
+    roots = [plant.get_body(b) for b in plant.GetBodyIndices(instance)
+             if b not in children and b != plant.world_body().index()]
+    if not roots:
+        return None
+    if len(roots) > 1:
+        raise ModelError(f"{source}: the model has {len(roots)} unconnected root links "
+                         f"({', '.join(body.name() for body in roots)}); a manipulator "
+                         "needs one chain from its base")
+    plant.WeldFrames(plant.world_frame(), roots[0].body_frame())
+    return roots[0].name()
