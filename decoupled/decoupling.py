@@ -193,9 +193,10 @@ def _all_degrees_of_freedom(plant, actuator_map: ActuatorMap) -> list:
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
         if joint.num_velocities() > 0 and index not in mapped:
+            hint = (f" (body '{joint.child_body().name()}' is floating: weld it to the world)"
+                    if "floating" in joint.type_name() else "")
             raise ModelError(f"joint '{joint.name()}' ({joint.type_name()}) has no "
-                             "actuator: every degree of freedom must be actuated (a URDF "
-                             "without a joint to the world is floating)")
+                             f"actuator: every degree of freedom must be actuated{hint}")
     if plant.num_velocities() != len(joints) or plant.num_positions() != len(joints):
         raise ModelError("every degree of freedom of the plant must be one actuated "
                          "revolute joint")

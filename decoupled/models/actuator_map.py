@@ -91,15 +91,15 @@ class ActuatorMap:
         unknown = [j for j in self.joint_names if not plant.HasJointNamed(j)]
         if unknown:
             raise ModelError(f"{source}: actuator map names joint(s) "
-                             f"{', '.join(unknown)} that the model does not have")
+                             f"{_quoted(unknown)} that the model does not have")
         if set(self.joint_names) != set(actuated) or len(self.joint_names) != len(actuated):
             missing = [j for j in actuated if j not in self.joint_names]
             unactuated = [j for j in self.joint_names if j not in actuated]
             problems = []
             if missing:
-                problems.append(f"actuated joint(s) {', '.join(missing)} missing from the map")
+                problems.append(f"actuated joint(s) {_quoted(missing)} missing from the map")
             if unactuated:
-                problems.append(f"joint(s) {', '.join(unactuated)} in the map have no "
+                problems.append(f"joint(s) {_quoted(unactuated)} in the map have no "
                                 "<transmission>")
             raise ModelError(f"{source}: actuator map does not match the actuated joints "
                              f"({'; '.join(problems) or 'repeated joints'})")
@@ -182,6 +182,10 @@ def actuator_map_xml(actuator_map: ActuatorMap, indent: str = "  ") -> str:
         lines.append(f"{indent}  </decoupled:actuator>")
     lines.append(f"{indent}</decoupled:actuator_map>")
     return "\n".join(lines)
+
+
+def _quoted(names) -> str:
+    return ", ".join(f"'{name}'" for name in names)
 
 
 def _local_name(tag: str) -> str:

@@ -105,7 +105,7 @@ class RigidBody:
         that I_c is the largest: negative means no rigid body has these
         moments (the triangle inequality fails)."""
         small, middle, large = self.principal_moments()
-        return small + middle - large
+        return float(small + middle - large)
 
     def is_physical(self, rtol: float = 1e-12) -> bool:
         """Whether a rigid body can have this inertia: symmetric, principal
@@ -115,7 +115,7 @@ class RigidBody:
             return False
         moments = self.principal_moments()
         tolerance = rtol * max(abs(moments[-1]), np.finfo(float).tiny)
-        return moments[0] >= -tolerance and self.triangle_margin() >= -tolerance
+        return bool(moments[0] >= -tolerance and self.triangle_margin() >= -tolerance)
 
 
 def steel_sphere_radius(mass: float) -> float:
