@@ -204,3 +204,29 @@ def test_map_validation_against_a_plant():
     wrong = ActuatorMap(("a", "b"), ("joint_1", "elbow"), np.eye(2))
     with pytest.raises(ModelError, match="'elbow' that the model does not have"):
         wrong.validate(model.plant, "2r")
+
+
+def test_two_unconnected_root_links(tmp_path):
+    stray = LINK.format(name="stray", ixx=0.1)
+    path = write(tmp_path, two_link_urdf(world=False).replace("</robot>", stray + "\n</robot>"))
+    with pytest.raises(ModelError, match=r"2 unconnected root links \(base, stray\)"):
+        load_model(path)
+
+
+def test_negative_mass(tmp_path):
+    path = write(tmp_path, two_link_urdf().replace('<mass value="1"/>', '<mass value="-1"/>', 1))
+    with pytest.raises(ModelError, match="link 'l1' has a non-positive mass"):
+        load_model(path)
+
+
+def test_actuation_and_coordinate_matrices_follow_the_plant():
+    model = load_model("kr16_decoupled")
+    plant, actuator_map = model.plant, model.actuator_map
+    B = actuator_map.actuation_matrix(plant)
+    tau_motors = np.array([1.0, 2.0, 3.0])
+    # Motor 3 pushes on joint 3 and, through the parallelogram, on joint 2.
+    np.testing.assert_allclose(B @ tau_motors, [1.0, 5.0, 3.0])
+    np.testing.assert_allclose(plant.MakeActuationMatrix() @ B,
+                               actuator_map.matrix.T)  # generalized forces = Tᵀ τ_φ
+    C = actuator_map.coordinate_matrix(plant)
+    np.testing.assert_allclose(C @ [0.1, 0.2, 0.3], [0.1, 0.2, 0.5])

@@ -80,6 +80,23 @@ class ActuatorMap:
         """τ_q = Tᵀ τ_φ (N·m), ordered as ``joint_names``."""
         return self.matrix.T @ np.asarray(actuator_torques, dtype=float)
 
+    def actuation_matrix(self, plant) -> np.ndarray:
+        """B (num_actuators × n) such that the plant's actuation input is
+        u = B τ_φ: each Drake joint actuator carries its joint's share of
+        τ_q = Tᵀ τ_φ (N·m)."""
+        columns = {name: j for j, name in enumerate(self.joint_names)}
+        rows = [self.matrix[:, columns[plant.get_joint_actuator(i).joint().name()]]
+                for i in plant.GetJointActuatorIndices()]
+        return np.array(rows).reshape(plant.num_actuators(), len(self.names))
+
+    def coordinate_matrix(self, plant) -> np.ndarray:
+        """C (n × num_positions) such that φ = C q for the plant's full
+        position vector q (and φ̇ = C v, the joints being revolute)."""
+        selection = np.zeros((len(self.joint_names), plant.num_positions()))
+        for j, name in enumerate(self.joint_names):
+            selection[j, plant.GetJointByName(name).position_start()] = 1.0
+        return self.matrix @ selection
+
     def validate(self, plant, source: str) -> None:
         """Raises ModelError unless T is square and invertible and its columns
         are exactly the joints that the plant's actuators drive (in any

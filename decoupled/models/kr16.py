@@ -243,8 +243,7 @@ def _round_up(torque: float, step: float = 10.0) -> float:
     return step * math.ceil(torque / step)
 
 
-def _joints(efforts) -> tuple[RevoluteJoint, ...]:
-    table = TableI.from_paper()
+def _joints(table: TableI, efforts) -> tuple[RevoluteJoint, ...]:
     placements = (((0, 0, 0), (0, 0, 0)),
                   ((0, 0, table.l[0]), (math.pi / 2, 0, 0)),
                   ((table.l[1], 0, 0), (0, 0, 0)))
@@ -271,9 +270,9 @@ def _limits_note() -> str:
             f"{_VELOCITY_LIMIT:g} rad/s,\nabove the bang-bang peak of pi rad/s.")
 
 
-def original_arm() -> SerialArm:
+def original_arm(table: TableI | None = None) -> SerialArm:
     """The KR 16 supporting structure as built (Table I)."""
-    table = TableI.from_paper()
+    table = table or TableI.from_paper()
     gravity = original_gravity_torques(table)
     inertias = _original_inertias_outstretched(table)
     efforts = tuple(_round_up(_EFFORT_MARGIN * (g + inertia * PEAK_ACCELERATION))
@@ -292,7 +291,7 @@ def original_arm() -> SerialArm:
     links = (Link("world", None),) + tuple(
         Link(f"link_{i + 1}", table.link_body(i), f"Table I, link {i + 1}.")
         for i in range(3))
-    return SerialArm(ORIGINAL_NAME, description, links, _joints(efforts))
+    return SerialArm(ORIGINAL_NAME, description, links, _joints(table, efforts))
 
 
 def _redesign_actuator_map() -> ActuatorMap:
@@ -342,7 +341,7 @@ def decoupled_arm(design: Kr16Redesign | None = None) -> SerialArm:
         "Table I link 3 plus its counterweight pair; centre of mass on joint 3.")
     links = (Link("world", None),) + tuple(
         Link(f"link_{i + 1}", body, link_comments[i]) for i, body in enumerate(design.links))
-    return SerialArm(DECOUPLED_NAME, description, links, _joints(efforts),
+    return SerialArm(DECOUPLED_NAME, description, links, _joints(design.table, efforts),
                      _redesign_actuator_map())
 
 

@@ -95,13 +95,15 @@ def load_model(name_or_path) -> LoadedModel:
     parser.SetStrictParsing()
     try:
         instances = parser.AddModels(file_name=source)
-    except RuntimeError as e:
+        if len(instances) != 1:
+            raise ModelError(f"{source}: expected one model, Drake found {len(instances)}")
+        welded_base = _weld_free_base(plant, instances[0], source)
+        plant.Finalize()
+    except ModelError:
+        raise
+    except (RuntimeError, ValueError) as e:
         raise ModelError(_explain_drake_error(str(e), path)) from None
-    if len(instances) != 1:
-        raise ModelError(f"{source}: expected one model, Drake found {len(instances)}")
     instance = instances[0]
-    welded_base = _weld_free_base(plant, instance, source)
-    plant.Finalize()
 
     if plant.num_actuators() == 0:
         raise ModelError(f"{source}: the model has no actuators; Drake creates them only "
@@ -166,16 +168,17 @@ def _explain_drake_error(message: str, path: Path) -> str:
     where = f"{path}: line {line}" if line else str(path)
     if "inertia" in detail.lower():
         link = _enclosing_link(path, line)
+        body = f"link '{link}'" if link else "a link"
         moments = re.search(r"principal moments of inertia: ([-\d.e+ ]+?) do not", detail)
-        what = f"link '{link}' has a non-physical inertia" if link else "non-physical inertia"
         if moments:
             values = ", ".join(moments[1].split())
-            what += (f": principal moments ({values}) kg·m² violate the triangle "
-                     "inequality (each must be at most the sum of the other two)")
-        else:
-            what += f": {detail}"
-        return (f"{where}: {what}; Drake would silently substitute a different "
-                "inertia, so the model is rejected")
+            return (f"{where}: {body} has a non-physical inertia: principal moments "
+                    f"({values}) kg·m² violate the triangle inequality (each must be at "
+                    "most the sum of the other two); Drake alone would warn and "
+                    "substitute a different inertia, so the model is rejected")
+        if "mass > 0" in detail:
+            return f"{where}: {body} has a non-positive mass, so no valid inertia"
+        return f"{where}: {body} has a non-physical inertia: {detail}"
     return f"{where}: {detail}"
 
 
