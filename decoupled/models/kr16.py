@@ -47,8 +47,11 @@ GRAVITY = 9.81
 """Magnitude of gravity (m/s²), as in Drake's default gravity field."""
 
 DEFAULT_LATERAL_OFFSET = 0.6
-"""Lateral offset (m) of the counterweight spheres from the link's axis: about
-two thirds of link 2's length, inside the original arm's reach."""
+"""Lateral offset (m) of the counterweight spheres from the link's axis. The
+first two actuator inertias have a shallow minimum over the offset near
+0.65–0.7 m and are within 1 % of it here; larger offsets save mass (about
+440 kg moving at 0.9 m against 650 kg here) but sweep a wider envelope,
+smaller ones cost both (about 1240 kg and +20 % inertia at 0.4 m)."""
 
 
 
