@@ -38,8 +38,8 @@ TRANSMISSION = """
 
 def two_link_urdf(*, ixx=0.1, transmissions=("j1", "j2"), actuator_map="",
                   namespace=True, world=True):
-    parts = ['<?xml version="1.0"?>',
-             f'<robot name="two_link"{f" xmlns:decoupled={chr(34)}{NAMESPACE}{chr(34)}" if namespace else ""}>']
+    declaration = f' xmlns:decoupled="{NAMESPACE}"' if namespace else ""
+    parts = ['<?xml version="1.0"?>', f'<robot name="two_link"{declaration}>']
     parts.append('  <link name="world"/>' if world else "")
     parts.append(LINK.format(name="l1", ixx=0.1))
     parts.append(LINK.format(name="l2", ixx=ixx))
