@@ -1,0 +1,99 @@
+"""The closed loop of one decoupled joint, as a Drake ``Diagram``.
+
+    reference ──desired_state, desired_acceleration──▶ controller ──control──▶ plant
+        │                                                 ▲                      │
+        │                                                 └────estimated_state───┤
+        └──────────────▶ tracking error e = θ − θd ──▶ metrics ◀──control────────┘
+
+The plant has the *true* inertia; the controller is built by the caller
+from its own *design* inertia, so parameter uncertainty (Section 4) is just a
+difference between the two.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import MatrixGain, Multiplexer
+
+from decoupled.errors import InputError
+from decoupled.systems.bang_bang import BangBangProfile, BangBangSource
+from decoupled.systems.friction import StribeckParameters
+from decoupled.systems.joint_plant import JointPlant
+from decoupled.systems.metrics import TrackingMetrics
+
+_REQUIRED_PORTS = ("estimated_state", "desired_state")
+
+
+class JointLoop(Diagram):
+    """Reference, controller, joint plant (with optional friction) and metrics.
+
+    Output ports:
+        state: [θ (rad), θ̇ (rad/s)].
+        desired_state: [θd (rad), θ̇d (rad/s)].
+        control: τ (N·m).
+        tracking_error: e = θ − θd (rad).
+        ise: ∫e²dt (rad²·s).
+        joule: ∫τ²dt (N²·m²·s).
+        max_torque: max |τ| (N·m).
+
+    Args:
+        controller: a system with input ports ``estimated_state`` and
+            ``desired_state`` (and optionally ``desired_acceleration``) and an
+            output port ``control``.
+        plant_inertia: the true joint inertia (kg·m²).
+        profile: the bang-bang reference.
+        friction: Stribeck coefficients, or None for a frictionless joint.
+    """
+
+    def __init__(self, controller: System, *, plant_inertia: float,
+                 profile: BangBangProfile, friction: StribeckParameters | None = None):
+        super().__init__()
+        for name in _REQUIRED_PORTS:
+            if not controller.HasInputPort(name):
+                raise InputError(f"controller {controller.get_name()!r} has no input port {name!r}")
+        if not controller.HasOutputPort("control"):
+            raise InputError(f"controller {controller.get_name()!r} has no output port 'control'")
+        builder = DiagramBuilder()
+        reference = builder.AddNamedSystem("reference", BangBangSource(profile))
+        builder.AddNamedSystem("controller", controller)
+        plant = builder.AddNamedSystem("plant", JointPlant(plant_inertia, friction))
+        ideal_torque = abs(plant_inertia * profile.acceleration)
+        metrics = builder.AddNamedSystem(
+            "metrics", TrackingMetrics(torque_scale=ideal_torque if ideal_torque > 0 else 1.0))
+        stack = builder.AddNamedSystem("stack_states", Multiplexer([2, 2]))
+        error = builder.AddNamedSystem("tracking_error", MatrixGain(np.array([[1.0, 0.0, -1.0, 0.0]])))
+
+        state = plant.GetOutputPort("state")
+        desired_state = reference.desired_state_port
+        control = controller.GetOutputPort("control")
+        builder.Connect(state, controller.GetInputPort("estimated_state"))
+        builder.Connect(desired_state, controller.GetInputPort("desired_state"))
+        if controller.HasInputPort("desired_acceleration"):
+            builder.Connect(reference.desired_acceleration_port,
+                            controller.GetInputPort("desired_acceleration"))
+        builder.Connect(control, plant.GetInputPort("control"))
+        builder.Connect(state, stack.get_input_port(0))
+        builder.Connect(desired_state, stack.get_input_port(1))
+        builder.Connect(stack.get_output_port(), error.get_input_port())
+        builder.Connect(error.get_output_port(), metrics.tracking_error_port)
+        builder.Connect(control, metrics.control_port)
+
+        builder.ExportOutput(state, "state")
+        builder.ExportOutput(desired_state, "desired_state")
+        builder.ExportOutput(control, "control")
+        builder.ExportOutput(error.get_output_port(), "tracking_error")
+        builder.ExportOutput(metrics.ise_port, "ise")
+        builder.ExportOutput(metrics.joule_port, "joule")
+        builder.ExportOutput(metrics.max_torque_port, "max_torque")
+        builder.BuildInto(self)
+        self._profile = profile
+        self._plant_inertia = plant.inertia
+
+    @property
+    def profile(self) -> BangBangProfile:
+        return self._profile
+
+    @property
+    def plant_inertia(self) -> float:
+        return self._plant_inertia

@@ -1,0 +1,136 @@
+"""The bang-bang reference trajectory of eq. (18) and a Drake source for it.
+
+Between θ0 and θf the joint accelerates at +a for tf/2 and decelerates at -a
+for tf/2, with a = 4 (θf - θ0) / tf², then holds θf. The profile reaches θf
+with zero velocity at tf and minimises the peak acceleration (hence the peak
+torque of a pure inertia) over all rest-to-rest motions of duration tf.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+
+from decoupled.errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class BangBangProfile:
+    """Eq. (18): rest-to-rest motion θ0 → θf in tf seconds.
+
+    Attributes:
+        theta_0: initial angle (rad).
+        theta_f: final angle (rad).
+        t_f: duration (s), > 0.
+    """
+
+    theta_0: float = 0.0
+    theta_f: float = math.pi / 2
+    t_f: float = 1.0
+
+    def __post_init__(self):
+        for name in ("theta_0", "theta_f", "t_f"):
+            if not math.isfinite(getattr(self, name)):
+                raise InputError(f"bang-bang {name} must be finite, got {getattr(self, name)}")
+        if not self.t_f > 0:
+            raise InputError(f"bang-bang duration t_f must be positive, got {self.t_f} s")
+
+    @property
+    def acceleration(self) -> float:
+        """The magnitude-signed acceleration a of the first half (rad/s²)."""
+        return 4.0 * (self.theta_f - self.theta_0) / self.t_f**2
+
+    @property
+    def switch_times(self) -> tuple[float, float]:
+        """The instants where θ̈d jumps: tf/2 and tf (s)."""
+        return (0.5 * self.t_f, self.t_f)
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        """(θd, θ̇d, θ̈d) at time t.
+
+        The acceleration is +a on [0, tf/2), −a on [tf/2, tf] and 0 after tf;
+        before t = 0 the joint rests at θ0.
+        """
+        a = self.acceleration
+        half = 0.5 * self.t_f
+        if t < 0.0:
+            return self.theta_0, 0.0, 0.0
+        if t < half:
+            return self.theta_0 + 0.5 * a * t * t, a * t, a
+        if t <= self.t_f:
+            r = self.t_f - t
+            return self.theta_f - 0.5 * a * r * r, a * r, -a
+        return self.theta_f, 0.0, 0.0
+
+    def as_piecewise_polynomial(self) -> PiecewisePolynomial:
+        """θd(t) on [0, tf] as an exact piecewise quadratic.
+
+        A cubic Hermite segment with the profile's end values and slopes is
+        the quadratic of eq. (18) itself, so nothing is approximated.
+        """
+        half = 0.5 * self.t_f
+        middle = 0.5 * (self.theta_0 + self.theta_f)
+        return PiecewisePolynomial.CubicHermite(
+            [0.0, half, self.t_f],
+            np.array([[self.theta_0, middle, self.theta_f]]),
+            np.array([[0.0, self.acceleration * half, 0.0]]))
+
+    def sample(self, times) -> np.ndarray:
+        """Vectorised (θd, θ̇d, θ̈d) at each time: an array of shape (3, N)."""
+        return np.array([self(float(t)) for t in np.asarray(times, dtype=float)]).T
+
+
+class SwitchingInstants(LeafSystem):
+    """A port-less system whose timed events put step boundaries at k·period.
+
+    Error-controlled integrators would otherwise step across a jump in the
+    reference acceleration and smear it; a timed event makes the simulator
+    end a step exactly there.
+    """
+
+    def __init__(self, period: float):
+        super().__init__()
+        self.DeclarePeriodicPublishEvent(period, period, self._on_switch)
+
+    def _on_switch(self, context):
+        pass  # The event exists only to put a step boundary here.
+
+
+class BangBangSource(Diagram):
+    """A source that outputs the bang-bang reference of eq. (18).
+
+    Output ports:
+        desired_state: [θd (rad), θ̇d (rad/s)].
+        desired_acceleration: [θ̈d (rad/s²)].
+
+    The profile is held as an exact piecewise polynomial in a Drake
+    ``TrajectorySource`` (evaluated in C++ on every derivative evaluation),
+    and a ``SwitchingInstants`` system declares timed events at tf/2, tf, ...
+    so that the simulator steps exactly onto the instants where the
+    acceleration switches. Outside [0, tf] the joint rests (θ̇d = θ̈d = 0).
+    """
+
+    def __init__(self, profile: BangBangProfile):
+        super().__init__()
+        self._profile = profile
+        builder = DiagramBuilder()
+        trajectory = builder.AddNamedSystem(
+            "eq18", TrajectorySource(profile.as_piecewise_polynomial(),
+                                     output_derivative_order=2))
+        split = builder.AddNamedSystem("split", Demultiplexer([2, 1]))
+        builder.AddNamedSystem("switching_instants", SwitchingInstants(profile.switch_times[0]))
+        builder.Connect(trajectory.get_output_port(), split.get_input_port())
+        builder.ExportOutput(split.get_output_port(0), "desired_state")
+        builder.ExportOutput(split.get_output_port(1), "desired_acceleration")
+        builder.BuildInto(self)
+        self.desired_state_port = self.GetOutputPort("desired_state")
+        self.desired_acceleration_port = self.GetOutputPort("desired_acceleration")
+
+    @property
+    def profile(self) -> BangBangProfile:
+        return self._profile

@@ -1,0 +1,91 @@
+"""Static Stribeck friction, eq. (30), as a Drake system.
+
+    τf(θ̇) = (Fc + Fs exp(-|θ̇/θ̇s|^β)) sign(θ̇) + Fv θ̇
+
+τf has the sign of the velocity; the joint plant subtracts it (I θ̈ = u - τf),
+so friction opposes motion. Eq. (29) prints ``+ τf``, which would push the
+joint along its motion; the paper's Table V is matched only with ``- τf``
+(see REPRODUCTION.md). sign(0) = 0, as in the paper's simulation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from decoupled.errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class StribeckParameters:
+    """Coefficients of eq. (30); defaults are the paper's 2R values (ref. [36]).
+
+    Attributes:
+        coulomb: Fc (N·m).
+        static: Fs, the extra standstill friction (N·m).
+        viscous: Fv (N·m·s/rad).
+        stribeck_velocity: θ̇s (rad/s), > 0.
+        exponent: β, > 0.
+    """
+
+    coulomb: float = 3.40e-2
+    static: float = 4.60e-2
+    viscous: float = 3.68e-4
+    stribeck_velocity: float = 10.68
+    exponent: float = 1.93
+
+    def __post_init__(self):
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InputError(f"friction {field.name} must be finite and non-negative, got {value}")
+        if self.stribeck_velocity <= 0 or self.exponent <= 0:
+            raise InputError("friction stribeck_velocity and exponent must be positive")
+
+    def scaled(self, factor: float) -> StribeckParameters:
+        """All torques multiplied by ``factor`` (the paper's 3R friction is 30×)."""
+        if not (math.isfinite(factor) and factor >= 0):
+            raise InputError(f"friction scale must be finite and non-negative, got {factor}")
+        return dataclasses.replace(self, coulomb=factor * self.coulomb,
+                                   static=factor * self.static,
+                                   viscous=factor * self.viscous)
+
+    def torque(self, velocity):
+        """τf (N·m) at ``velocity`` (rad/s); accepts scalars or arrays."""
+        v = np.asarray(velocity, dtype=float)
+        stribeck = self.static * np.exp(-np.abs(v / self.stribeck_velocity) ** self.exponent)
+        tau = (self.coulomb + stribeck) * np.sign(v) + self.viscous * v
+        return float(tau) if tau.ndim == 0 else tau
+
+
+class StribeckFriction(LeafSystem):
+    """τf(θ̇) of eq. (30).
+
+    Input ports:
+        velocity: [θ̇ (rad/s)].
+    Output ports:
+        friction_torque: [τf (N·m)], same sign as θ̇ (the plant subtracts it).
+    """
+
+    def __init__(self, parameters: StribeckParameters):
+        super().__init__()
+        self._p = parameters
+        self.velocity_port = self.DeclareVectorInputPort("velocity", 1)
+        self.friction_torque_port = self.DeclareVectorOutputPort(
+            "friction_torque", 1, self._calc_friction_torque)
+
+    @property
+    def parameters(self) -> StribeckParameters:
+        return self._p
+
+    def _calc_friction_torque(self, context, output):
+        v = self.velocity_port.Eval(context)[0]
+        p = self._p
+        if v == 0.0:
+            output.SetAtIndex(0, 0.0)
+            return
+        magnitude = p.coulomb + p.static * math.exp(-abs(v / p.stribeck_velocity) ** p.exponent)
+        output.SetAtIndex(0, math.copysign(magnitude, v) + p.viscous * v)

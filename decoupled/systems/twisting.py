@@ -1,0 +1,87 @@
+"""Orlov's modified twisting controller, eq. (34), as a Drake ``LeafSystem``.
+
+With e1 = θ − θd and e2 = θ̇ − θ̇d,
+
+    u = −μ |e2|^ε sign(e2) − ν |e1|^(ε/(2−ε)) sign(e1),   ν > μ > 0, 0 ≤ ε < 1.
+
+The law is pure feedback (no feedforward), continuous for ε > 0, and not
+Lipschitz at zero error: the integrator's behaviour there matters (see
+``decoupled.simulation``). ε = 0 gives the classical (discontinuous) twisting law.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pydrake.systems.framework import LeafSystem
+
+from decoupled.errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class TwistingParameters:
+    """Attributes:
+        mu: μ, the velocity-error gain (N·m·(s/rad)^ε), > 0.
+        nu: ν, the position-error gain, > μ.
+        epsilon: ε in [0, 1).
+    """
+
+    mu: float
+    nu: float
+    epsilon: float
+
+    def __post_init__(self):
+        if not all(math.isfinite(v) for v in (self.mu, self.nu, self.epsilon)):
+            raise InputError("twisting mu, nu and epsilon must be finite")
+        if not self.mu > 0:
+            raise InputError(f"twisting mu must be positive, got {self.mu}")
+        if not self.nu > self.mu:
+            raise InputError(f"twisting needs nu > mu, got nu = {self.nu} <= mu = {self.mu}")
+        if not 0.0 <= self.epsilon < 1.0:
+            raise InputError(f"twisting epsilon must be in [0, 1), got {self.epsilon}")
+
+    @property
+    def position_exponent(self) -> float:
+        """ε / (2 − ε), the exponent on |e1|."""
+        return self.epsilon / (2.0 - self.epsilon)
+
+
+def _signed_power(x: float, p: float) -> float:
+    """|x|^p sign(x), with 0 at x = 0 for every p (including p = 0)."""
+    if x == 0.0:
+        return 0.0
+    return math.copysign(abs(x) ** p, x)
+
+
+class TwistingController(LeafSystem):
+    """u = −μ|e2|^ε sign(e2) − ν|e1|^(ε/(2−ε)) sign(e1).
+
+    Input ports:
+        estimated_state: [θ (rad), θ̇ (rad/s)].
+        desired_state: [θd (rad), θ̇d (rad/s)].
+    Output ports:
+        control: u (N·m); direct feedthrough from both inputs.
+    """
+
+    def __init__(self, parameters: TwistingParameters):
+        super().__init__()
+        self._p = parameters
+        self.estimated_state_port = self.DeclareVectorInputPort("estimated_state", 2)
+        self.desired_state_port = self.DeclareVectorInputPort("desired_state", 2)
+        self.control_port = self.DeclareVectorOutputPort("control", 1, self._calc_control)
+
+    @property
+    def parameters(self) -> TwistingParameters:
+        return self._p
+
+    def control_law(self, e1: float, e2: float) -> float:
+        """Eq. (34) for position error e1 (rad) and velocity error e2 (rad/s)."""
+        p = self._p
+        return (-p.mu * _signed_power(e2, p.epsilon)
+                - p.nu * _signed_power(e1, p.position_exponent))
+
+    def _calc_control(self, context, output):
+        x = self.estimated_state_port.Eval(context)
+        xd = self.desired_state_port.Eval(context)
+        output.SetAtIndex(0, self.control_law(x[0] - xd[0], x[1] - xd[1]))
