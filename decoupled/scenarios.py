@@ -1,0 +1,98 @@
+"""The paper's experiments: each arm's joint, controller gains and conditions.
+
+Printed values come from the paper's text; the three it leaves out were
+recovered by fitting its tables (REPRODUCTION.md): the 3R lead gain K0, the
+3R LQR weights, and friction's sign. Every study of one joint takes its
+controller parameters from an ``Arm`` here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from decoupled.controllers import LeadParameters
+from decoupled.errors import InputError
+from decoupled.systems.bang_bang import BangBangProfile
+from decoupled.systems.friction import StribeckParameters
+from decoupled.systems.lqr import LqrWeights
+from decoupled.systems.mrac import MracParameters
+from decoupled.systems.twisting import TwistingParameters
+
+#: Eq. (18) with θ0 = 0, θf = 90°, tf = 1 s (Sections 3 and 4).
+PAPER_PROFILE = BangBangProfile(theta_0=0.0, theta_f=math.pi / 2, t_f=1.0)
+
+#: The sampling step h by which the paper's "ISE" column divides ∫e²dt:
+#: its ISE is Σe² over samples h apart (REPRODUCTION.md).
+PAPER_ISE_STEP = {"lead": 1e-5, "lqr": 1e-5, "twisting": 1e-5, "mrac": 1e-4}
+
+#: The phase lead angles of Tables II and III (deg).
+PAPER_PHASE_LEADS = (6, 10, 20, 30, 40, 50, 60, 70, 80)
+
+
+@dataclasses.dataclass(frozen=True)
+class Arm:
+    """One arm's first joint as the paper studies it.
+
+    Attributes:
+        name: "2r" or "3r".
+        design_inertia: the decoupled inertia the controllers are designed for (kg·m²).
+        uncertain_inertia: Section 4's true inertia under parameter error (kg·m²).
+        friction_scale: Section 4's friction as a multiple of the 2R coefficients.
+        lead, lqr, mrac, twisting: the paper's controller parameters.
+    """
+
+    name: str
+    design_inertia: float
+    uncertain_inertia: float
+    friction_scale: float
+    lead: LeadParameters
+    lqr: LqrWeights
+    mrac: MracParameters
+    twisting: TwistingParameters
+
+    def controller(self, name: str):
+        """The paper's parameters for controller ``name``."""
+        if name not in ("lead", "lqr", "mrac", "twisting"):
+            raise InputError(f"unknown controller {name!r}; choose lead, lqr, mrac or twisting")
+        return getattr(self, name)
+
+    @property
+    def friction(self) -> StribeckParameters:
+        """Section 4's joint friction for this arm."""
+        return StribeckParameters().scaled(self.friction_scale)
+
+
+ARMS = {
+    "2r": Arm(
+        name="2r",
+        design_inertia=0.4,          # Section 3.2: first link of the 2R arm.
+        uncertain_inertia=0.5,       # Section 4.1: the real inertia.
+        friction_scale=1.0,          # Section 4: ref. [36]'s coefficients.
+        # ωc = 89.44 rad/s and K0 = ωc²/I = 2×10⁴ N·m/rad (REPRODUCTION.md).
+        lead=LeadParameters(phase_lead_deg=70.0, crossover=89.44, gain=2.0e4),
+        lqr=LqrWeights(q_position=6.0e5, q_velocity=2.0e4, r=0.05),  # eq. (28)
+        mrac=MracParameters(gamma=2.0, lam=50.0),
+        twisting=TwistingParameters(mu=1000.0, nu=1500.0, epsilon=0.8),
+    ),
+    "3r": Arm(
+        name="3r",
+        design_inertia=57.6,         # Section 3.2: "first link" of the KR 16.
+        uncertain_inertia=72.0,      # Section 4.1.
+        friction_scale=30.0,         # Section 4.2: 30 × the 2R friction.
+        # K0 is not printed; 2×10⁶ N·m/rad reproduces Table III.
+        lead=LeadParameters(phase_lead_deg=70.0, crossover=89.44, gain=2.0e6),
+        # Q is not printed; these weights give the printed K = [109540, 40160].
+        lqr=LqrWeights(q_position=6.0e8, q_velocity=8.0e7, r=0.05),
+        mrac=MracParameters(gamma=200.0, lam=50.0),
+        twisting=TwistingParameters(mu=140000.0, nu=230000.0, epsilon=0.8),
+    ),
+}
+
+
+def arm(name: str) -> Arm:
+    """The paper's "2r" or "3r" arm."""
+    try:
+        return ARMS[name.lower()]
+    except KeyError:
+        raise InputError(f"unknown arm {name!r}; choose one of {', '.join(ARMS)}") from None

@@ -1,0 +1,216 @@
+"""Simulate one decoupled joint under one controller and collect the metrics.
+
+``simulate(...)`` builds the closed loop (:class:`decoupled.loop.JointLoop`),
+runs Drake's ``Simulator`` over the reference's duration and reads ISE,
+Joule effect and maximum torque from the metrics system.
+
+Integrator: by default the third-order Runge–Kutta with error control
+(``runge_kutta3``, accuracy 1e-6). The reference declares timed events at its
+switching instants, so steps land exactly on them; between them the loop is
+smooth except for the twisting law at zero error, which is continuous but
+not Lipschitz (error control then takes small steps near the zero crossings;
+it still converges, see the tests). We measured Drake's ``radau3`` to be
+unreliable here (step counts and Joule errors that grow as the requested
+accuracy tightens), so it is not the default. Any Drake ``SimulatorConfig``
+can be passed, e.g. the paper's fixed 1e-5 s step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from decoupled.controllers import ControllerParameters, build_controller, controller_name
+from decoupled.errors import InputError, SimulationError
+from decoupled.loop import JointLoop
+from decoupled.scenarios import PAPER_ISE_STEP, PAPER_PROFILE
+from decoupled.systems.bang_bang import BangBangProfile
+from decoupled.systems.friction import StribeckParameters
+from decoupled.systems.joint_plant import check_inertia
+
+
+def default_simulator_config() -> SimulatorConfig:
+    """RK3 with error control at accuracy 1e-6; steps of at most 10 ms."""
+    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6,
+                           max_step_size=1e-2, use_error_control=True)
+
+
+def fixed_step_config(step: float = 1e-5, scheme: str = "runge_kutta2") -> SimulatorConfig:
+    """A fixed-step configuration like the paper's (1e-5 s)."""
+    if not (math.isfinite(step) and step > 0):
+        raise InputError(f"step must be positive, got {step} s")
+    return SimulatorConfig(integration_scheme=scheme, max_step_size=step,
+                           use_error_control=False)
+
+
+@dataclasses.dataclass(frozen=True)
+class Trace:
+    """Signals at every integrator step (s, rad, rad/s, N·m)."""
+
+    time: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    theta_desired: np.ndarray
+    theta_dot_desired: np.ndarray
+    control: np.ndarray
+
+    @property
+    def error(self) -> np.ndarray:
+        """e = θ − θd (rad)."""
+        return self.theta - self.theta_desired
+
+
+@dataclasses.dataclass(frozen=True)
+class SimulationResult:
+    """Metrics of one run over [0, duration].
+
+    Attributes:
+        controller: "lead", "lqr", "mrac" or "twisting".
+        ise: ∫e²dt (rad²·s).
+        ise_paper: ise / paper_step, the paper's "ISE" column (rad², a sum of
+            e² over samples paper_step apart).
+        paper_step: the sampling step h of that convention (s).
+        joule: ∫τ²dt (N²·m²·s).
+        max_torque: max |τ| (N·m).
+        final_error: θ − θd at the end (rad).
+        steps, derivative_evaluations: integrator statistics.
+        wall_time: seconds spent in the simulator.
+        parameters: every parameter the run used.
+        trace: per-step signals if requested, else None.
+    """
+
+    controller: str
+    ise: float
+    ise_paper: float
+    paper_step: float
+    joule: float
+    max_torque: float
+    final_error: float
+    steps: int
+    derivative_evaluations: int
+    wall_time: float
+    parameters: dict
+    trace: Trace | None = None
+
+    def to_dict(self) -> dict:
+        out = dataclasses.asdict(self)
+        out.pop("trace")
+        return out
+
+
+def _describe(value):
+    if dataclasses.is_dataclass(value):
+        return {f.name: _describe(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    return value
+
+
+def simulate(*, controller: ControllerParameters, plant_inertia: float,
+             design_inertia: float | None = None,
+             profile: BangBangProfile = PAPER_PROFILE,
+             friction: StribeckParameters | None = None,
+             duration: float | None = None,
+             config: SimulatorConfig | None = None,
+             paper_step: float | None = None,
+             record: bool = False) -> SimulationResult:
+    """Runs one joint of inertia ``plant_inertia`` (kg·m²) under ``controller``.
+
+    Args:
+        controller: parameters of the lead, LQR, MRAC or twisting controller.
+        plant_inertia: the true inertia (kg·m²).
+        design_inertia: the inertia the controller is designed for (kg·m²);
+            defaults to ``plant_inertia``.
+        profile: the bang-bang reference.
+        friction: Stribeck coefficients, or None for none.
+        duration: simulated time (s); defaults to the profile's tf, over which
+            the paper takes its metrics.
+        config: Drake ``SimulatorConfig``; defaults to
+            :func:`default_simulator_config`.
+        paper_step: h of the paper's ISE convention; defaults to the paper's
+            value for this controller.
+        record: keep per-step signals in ``result.trace``.
+
+    Raises:
+        InputError: on a non-physical parameter.
+        SimulationError: if the integrator fails or the loop diverges.
+    """
+    plant_inertia = check_inertia(plant_inertia, "plant inertia")
+    design_inertia = plant_inertia if design_inertia is None else check_inertia(
+        design_inertia, "design inertia")
+    duration = profile.t_f if duration is None else float(duration)
+    if not (math.isfinite(duration) and duration > 0):
+        raise InputError(f"duration must be positive, got {duration} s")
+    config = config or default_simulator_config()
+    name = controller_name(controller)
+    paper_step = PAPER_ISE_STEP[name] if paper_step is None else float(paper_step)
+
+    loop = JointLoop(build_controller(controller, design_inertia),
+                     plant_inertia=plant_inertia, profile=profile, friction=friction)
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("loop", loop)
+    loggers = {}
+    if record:
+        for port in ("state", "desired_state", "control"):
+            loggers[port] = LogVectorOutput(loop.GetOutputPort(port), builder)
+    diagram = builder.Build()
+
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(config, simulator)
+    context = simulator.get_mutable_context()
+    loop_context = loop.GetMyContextFromRoot(context)
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+    except (RuntimeError, OverflowError, ValueError) as e:
+        raise SimulationError(
+            f"{name} simulation failed at t = {context.get_time():.6g} s "
+            f"(the loop probably diverged): {e}") from None
+    wall_time = time.perf_counter() - start
+
+    ise = loop.GetOutputPort("ise").Eval(loop_context)[0]
+    joule = loop.GetOutputPort("joule").Eval(loop_context)[0]
+    max_torque = loop.GetOutputPort("max_torque").Eval(loop_context)[0]
+    final_error = loop.GetOutputPort("tracking_error").Eval(loop_context)[0]
+    span = max(abs(profile.theta_f - profile.theta_0), 1.0)
+    if not all(math.isfinite(v) for v in (ise, joule, max_torque, final_error)) \
+            or abs(final_error) > 10.0 * span:
+        raise SimulationError(
+            f"{name} loop diverged: final tracking error {final_error:.3g} rad "
+            f"(ISE {ise:.3g} rad²·s, max torque {max_torque:.3g} N·m)")
+
+    trace = None
+    if record:
+        logs = {k: v.FindLog(context) for k, v in loggers.items()}
+        state, desired, control = logs["state"], logs["desired_state"], logs["control"]
+        trace = Trace(time=state.sample_times().copy(),
+                      theta=state.data()[0].copy(), theta_dot=state.data()[1].copy(),
+                      theta_desired=desired.data()[0].copy(),
+                      theta_dot_desired=desired.data()[1].copy(),
+                      control=control.data()[0].copy())
+
+    integrator = simulator.get_integrator()
+    parameters = {
+        "controller": name,
+        "controller_parameters": _describe(controller),
+        "plant_inertia": plant_inertia,
+        "design_inertia": design_inertia,
+        "profile": _describe(profile),
+        "friction": _describe(friction),
+        "duration": duration,
+        "integrator": {"scheme": config.integration_scheme,
+                       "accuracy": config.accuracy if config.use_error_control else None,
+                       "max_step_size": config.max_step_size,
+                       "error_control": config.use_error_control},
+    }
+    return SimulationResult(
+        controller=name, ise=ise, ise_paper=ise / paper_step, paper_step=paper_step,
+        joule=joule, max_torque=max_torque, final_error=final_error,
+        steps=integrator.get_num_steps_taken(),
+        derivative_evaluations=integrator.get_num_derivative_evaluations(),
+        wall_time=wall_time, parameters=parameters, trace=trace)
