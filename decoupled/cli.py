@@ -3,7 +3,8 @@
 Each sub-command lives in its own module under :mod:`decoupled.commands` and
 provides ``add_parser(subparsers)`` and ``run(args) -> int``. Errors derived
 from :class:`decoupled.errors.DecoupledError` become a one-line message on
-stderr and exit status 2.
+stderr and exit status 2 (bad input), or 1 for a
+:class:`~decoupled.errors.SimulationError` (a run that failed or diverged).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import importlib
 import sys
 
 from decoupled import __version__
-from decoupled.errors import DecoupledError
+from decoupled.errors import DecoupledError, SimulationError
 
 # Sub-command name -> module under decoupled.commands. Modules are imported
 # lazily so that `decoupled --help` does not pay for importing pydrake.
@@ -67,6 +68,14 @@ def main(argv=None) -> int:
         return 2
     try:
         return int(args._run(args) or 0)
+    except SimulationError as e:
+        # The input was accepted but the run failed (e.g. diverged): status 1.
+        print(f"decoupled {args.command}: {e}", file=sys.stderr)
+        return 1
     except DecoupledError as e:
         print(f"decoupled {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader (e.g. `| head`) went away; that is not an error of ours.
+        sys.stderr.close()
+        return 0

@@ -1,0 +1,43 @@
+"""``decoupled diagram``: the Graphviz picture of one controller's closed loop."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "diagram", help="draw a closed loop's Drake Diagram with Graphviz",
+        description="Write the Graphviz (DOT) source of the closed loop of one controller "
+        "on the paper's joint, with every subsystem expanded, and render it to SVG and PNG "
+        "when Graphviz's `dot` is installed (apt install graphviz).")
+    parser.add_argument("--controller", choices=("lead", "lqr", "mrac", "twisting"),
+                        required=True)
+    parser.add_argument("--robot", choices=("2r", "3r"), default="2r")
+    parser.add_argument("--friction-scale", type=float, default=1.0, metavar="X",
+                        help="friction in the drawn loop (default 1; 0 leaves the friction "
+                        "system out, as the frictionless plant has none)")
+    parser.add_argument("--out", metavar="FILE",
+                        help="write FILE (DOT) and, with dot installed, FILE's .svg and .png "
+                        "beside it; without --out the DOT source goes to stdout")
+    return parser
+
+
+def run(args) -> int:
+    from decoupled.diagrams import dot_available, loop_graphviz, paper_loop, render
+    from decoupled.errors import InputError
+
+    if not args.friction_scale >= 0:
+        raise InputError(f"--friction-scale must be non-negative, got {args.friction_scale}")
+    source = loop_graphviz(paper_loop(args.controller, args.robot, args.friction_scale))
+    if args.out is None:
+        sys.stdout.write(source)
+        return 0
+    for path in render(source, Path(args.out)):
+        print(f"wrote {path}")
+    if not dot_available():
+        print("graphviz `dot` not found: wrote the DOT source only "
+              "(install it with `apt install graphviz` to render SVG/PNG)")
+    return 0

@@ -1,0 +1,200 @@
+"""``decoupled simulate``: one joint, one controller, any parameters.
+
+``--robot`` picks the paper's gains and design inertia for that arm; every
+parameter can be overridden. Exit status 0 on success, 2 on bad input, 1 if
+the simulation diverged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+
+CONTROLLERS = ("lead", "lqr", "mrac", "twisting")
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "simulate", help="simulate one decoupled joint under one controller",
+        description="Simulate I θ̈ = u − τf(θ̇) tracking the bang-bang reference of eq. (18) "
+        "under one controller and report ISE, Joule effect and maximum torque. "
+        "--robot picks the paper's gains; every parameter can be overridden.")
+    parser.add_argument("--robot", choices=("2r", "3r"), default="2r",
+                        help="the paper's arm whose gains and inertia to use (default 2r)")
+    parser.add_argument("--controller", choices=CONTROLLERS, required=True)
+    joint = parser.add_argument_group("joint and reference")
+    joint.add_argument("--inertia", type=float, metavar="KGM2",
+                       help="true plant inertia, kg·m² (default: the arm's design inertia, "
+                       "0.4 for 2r, 57.6 for 3r; the paper's Section 4 uses 0.5 / 72)")
+    joint.add_argument("--design-inertia", type=float, metavar="KGM2",
+                       help="the controller's model of the inertia, kg·m² (default: same as "
+                       "--inertia)")
+    joint.add_argument("--theta-0", type=float, default=0.0, metavar="RAD",
+                       help="initial angle, rad (default 0)")
+    joint.add_argument("--theta-f", type=float, default=math.pi / 2, metavar="RAD",
+                       help="final angle, rad (default π/2)")
+    joint.add_argument("--tf", type=float, default=1.0, metavar="S",
+                       help="duration of the motion, s (default 1)")
+    joint.add_argument("--friction-scale", type=float, default=0.0, metavar="X",
+                       help="Stribeck friction as a multiple of the paper's 2R coefficients: "
+                       "0 = none (default), 1 = 2R, 30 = the paper's 3R")
+    lead = parser.add_argument_group("lead compensator")
+    lead.add_argument("--phase-lead", type=float, metavar="DEG",
+                      help="φm: maximum phase lead (paper rule) or phase margin (textbook), deg")
+    lead.add_argument("--crossover", type=float, metavar="RAD_S",
+                      help="ωc, rad/s (paper: 89.44)")
+    lead.add_argument("--lead-gain", type=float, metavar="NM_RAD",
+                      help="K0 of the paper rule, Kc = √α K0, N·m/rad (2r: 2e4, 3r: 2e6)")
+    lead.add_argument("--lead-rule", choices=("paper", "textbook"),
+                      help="paper: max lead φm at ωc, Kc = √α K0; textbook: crossover ωc "
+                      "and phase margin φm on the true plant 1/(I s²)")
+    lqr = parser.add_argument_group("LQR")
+    lqr.add_argument("--q", type=float, nargs=2, metavar=("Q1", "Q2"),
+                     help="Q = diag(Q1, Q2) on [θ error (rad), θ̇ error (rad/s)]")
+    lqr.add_argument("--r", type=float, metavar="R", help="R on the torque")
+    mrac = parser.add_argument_group("MRAC")
+    mrac.add_argument("--gamma", type=float, help="adaptation gain γ")
+    mrac.add_argument("--lambda", dest="lam", type=float, metavar="LAMBDA",
+                      help="λ, the reference model's double pole, 1/s")
+    twisting = parser.add_argument_group("modified twisting")
+    twisting.add_argument("--mu", type=float, help="μ > 0, velocity-error gain")
+    twisting.add_argument("--nu", type=float, help="ν > μ, position-error gain")
+    twisting.add_argument("--epsilon", type=float, help="ε in [0, 1)")
+    numerics = parser.add_argument_group("integration")
+    numerics.add_argument("--integrator", default="runge_kutta3", metavar="SCHEME",
+                          help="Drake integration scheme (default runge_kutta3)")
+    numerics.add_argument("--accuracy", type=float, default=1e-6,
+                          help="target accuracy with error control (default 1e-6)")
+    numerics.add_argument("--fixed-step", type=float, metavar="S",
+                          help="integrate with this fixed step instead of error control")
+    output = parser.add_argument_group("output")
+    output.add_argument("--json", action="store_true",
+                        help="print one JSON object instead of a summary")
+    output.add_argument("--plot", metavar="FILE",
+                        help="save tracking and torque over time (PNG, SVG or PDF)")
+    return parser
+
+
+def controller_parameters(arm, args):
+    """The arm's paper parameters for ``args.controller`` with the overrides applied."""
+    from decoupled.errors import InputError
+
+    base = arm.controller(args.controller)
+    overrides = {
+        "lead": {"phase_lead_deg": args.phase_lead, "crossover": args.crossover,
+                 "gain": args.lead_gain, "rule": args.lead_rule},
+        "lqr": {"q_position": args.q[0] if args.q else None,
+                "q_velocity": args.q[1] if args.q else None, "r": args.r},
+        "mrac": {"gamma": args.gamma, "lam": args.lam},
+        "twisting": {"mu": args.mu, "nu": args.nu, "epsilon": args.epsilon},
+    }
+    given = {k: v for k, v in overrides[args.controller].items() if v is not None}
+    foreign = [_flag(a) for name, attributes in _CONTROLLER_FLAGS.items()
+               if name != args.controller for a in attributes if getattr(args, a) is not None]
+    if foreign:
+        raise InputError(f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} "
+                         f"not apply to the {args.controller} controller")
+    return dataclasses.replace(base, **given)
+
+
+def _flag(attribute: str) -> str:
+    return "--lambda" if attribute == "lam" else "--" + attribute.replace("_", "-")
+
+
+_CONTROLLER_FLAGS = {
+    "lead": ("phase_lead", "crossover", "lead_gain", "lead_rule"),
+    "lqr": ("q", "r"),
+    "mrac": ("gamma", "lam"),
+    "twisting": ("mu", "nu", "epsilon"),
+}
+
+
+def run(args) -> int:
+    from pydrake.systems.analysis import SimulatorConfig
+
+    from decoupled.errors import InputError
+    from decoupled.scenarios import arm as paper_arm
+    from decoupled.simulation import simulate
+    from decoupled.systems.bang_bang import BangBangProfile
+    from decoupled.systems.friction import StribeckParameters
+
+    arm = paper_arm(args.robot)
+    parameters = controller_parameters(arm, args)
+    inertia = arm.design_inertia if args.inertia is None else args.inertia
+    design_inertia = inertia if args.design_inertia is None else args.design_inertia
+    profile = BangBangProfile(theta_0=args.theta_0, theta_f=args.theta_f, t_f=args.tf)
+    friction = StribeckParameters().scaled(args.friction_scale)
+    if args.fixed_step is not None:
+        if not args.fixed_step > 0:
+            raise InputError(f"--fixed-step must be positive, got {args.fixed_step} s")
+        config = SimulatorConfig(integration_scheme=args.integrator,
+                                 max_step_size=args.fixed_step, use_error_control=False)
+    else:
+        if not (0 < args.accuracy < 1):
+            raise InputError(f"--accuracy must be in (0, 1), got {args.accuracy}")
+        config = SimulatorConfig(integration_scheme=args.integrator, accuracy=args.accuracy,
+                                 max_step_size=min(1e-2, args.tf / 10),
+                                 use_error_control=True)
+    _check_scheme(args.integrator)
+    result = simulate(controller=parameters, plant_inertia=inertia,
+                      design_inertia=design_inertia, profile=profile,
+                      friction=friction if args.friction_scale > 0 else None,
+                      config=config, record=bool(args.plot))
+    if args.plot:
+        _plot(result, profile, inertia, args)
+    if args.json:
+        document = {"robot": args.robot, **result.to_dict()}
+        document["parameters"]["friction_scale"] = args.friction_scale
+        print(json.dumps(document, indent=2))
+    else:
+        print(summary(result, args))
+    return 0
+
+
+def _check_scheme(scheme: str):
+    from pydrake.systems.analysis import GetIntegrationSchemes
+
+    from decoupled.errors import InputError
+
+    if scheme not in GetIntegrationSchemes():
+        raise InputError(f"unknown integrator {scheme!r}; Drake offers "
+                         + ", ".join(GetIntegrationSchemes()))
+
+
+def _plot(result, profile, inertia, args):
+    from decoupled.plotting import plot_tracking
+
+    trace = result.trace
+    ideal = inertia * profile.sample(trace.time)[2]
+    title = (f"{args.controller} on the {args.robot} joint: I = {inertia:g} kg·m², "
+             f"design {result.parameters['design_inertia']:g} kg·m²")
+    plot_tracking(trace, title=title, path=args.plot, ideal_torque=ideal)
+
+
+def summary(result, args) -> str:
+    p = result.parameters
+    prof = p["profile"]
+    integ = p["integrator"]
+    how = (f"accuracy {integ['accuracy']:g}" if integ["error_control"]
+           else f"fixed step {integ['max_step_size']:g} s")
+    lines = [
+        f"{result.controller} controller on the {args.robot} joint",
+        f"  plant inertia    {p['plant_inertia']:g} kg·m²  (controller designed for "
+        f"{p['design_inertia']:g} kg·m²)",
+        f"  reference        {prof['theta_0']:g} → {prof['theta_f']:.6g} rad "
+        f"({math.degrees(prof['theta_f'] - prof['theta_0']):.4g}° travel) in {prof['t_f']:g} s, "
+        "bang-bang eq. (18)",
+        f"  friction         {'none' if p['friction'] is None else f'Stribeck × {args.friction_scale:g}'}",
+        f"  parameters       " + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                                            for k, v in p["controller_parameters"].items()),
+        f"  ISE              {result.ise:.6g} rad²·s  (paper's column ∫e²dt / h with "
+        f"h = {result.paper_step:g} s: {result.ise_paper:.6g})",
+        f"  Joule effect     {result.joule:.6g} N²·m²·s",
+        f"  max |torque|     {result.max_torque:.6g} N·m",
+        f"  final error      {result.final_error:.3g} rad",
+        f"  integrator       {integ['scheme']}, {how}: {result.steps} steps, "
+        f"{result.wall_time * 1e3:.0f} ms",
+    ]
+    return "\n".join(lines)

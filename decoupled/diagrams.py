@@ -1,0 +1,61 @@
+"""Graphviz pictures of the closed loops.
+
+``loop_graphviz`` gives the DOT source of a loop's Drake ``Diagram``
+(``GetGraphvizString``); ``render`` turns it into SVG and PNG with Graphviz's
+``dot`` when that program is installed (Debian/Ubuntu: ``apt install
+graphviz``; macOS: ``brew install graphviz``). Without ``dot`` only the DOT
+source is written, and the caller is told so.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+from decoupled.errors import DecoupledError
+from decoupled.fileio import atomic_path, write_text
+
+
+def paper_loop(controller: str, robot: str = "2r", friction_scale: float = 1.0):
+    """The ``JointLoop`` of the paper's ``controller`` on ``robot``'s joint."""
+    from decoupled.controllers import build_controller
+    from decoupled.loop import JointLoop
+    from decoupled.scenarios import PAPER_PROFILE, arm
+
+    a = arm(robot)
+    friction = None
+    if friction_scale > 0:
+        from decoupled.systems.friction import StribeckParameters
+        friction = StribeckParameters().scaled(friction_scale)
+    loop = JointLoop(build_controller(a.controller(controller), a.design_inertia),
+                     plant_inertia=a.design_inertia, profile=PAPER_PROFILE, friction=friction)
+    loop.set_name(f"{controller}_loop")
+    return loop
+
+
+def loop_graphviz(loop) -> str:
+    """DOT source of ``loop`` with every nested diagram expanded."""
+    return loop.GetGraphvizString()
+
+
+def dot_available() -> bool:
+    return shutil.which("dot") is not None
+
+
+def render(dot_source: str, stem: Path, formats=("svg", "png")) -> list[Path]:
+    """Writes ``stem``.dot and, if ``dot`` is installed, ``stem``.<format> for each
+    format. Returns the files written."""
+    stem = Path(stem)
+    written = [write_text(stem.with_suffix(".dot"), dot_source)]
+    if not dot_available():
+        return written
+    for fmt in formats:
+        target = stem.with_suffix(f".{fmt}")
+        with atomic_path(target) as tmp:
+            done = subprocess.run(["dot", f"-T{fmt}", "-o", str(tmp)], input=dot_source,
+                                  text=True, capture_output=True)
+            if done.returncode != 0:
+                raise DecoupledError(f"graphviz dot failed on {target}: {done.stderr.strip()}")
+        written.append(target)
+    return written
