@@ -44,10 +44,12 @@ class JointLoop(Diagram):
         plant_inertia: the true joint inertia (kg·m²).
         profile: the bang-bang reference.
         friction: Stribeck coefficients, or None for a frictionless joint.
+        friction_as_printed: add τf as eq. (29) prints it (see ``JointPlant``).
     """
 
     def __init__(self, controller: System, *, plant_inertia: float,
-                 profile: BangBangProfile, friction: StribeckParameters | None = None):
+                 profile: BangBangProfile, friction: StribeckParameters | None = None,
+                 friction_as_printed: bool = False):
         super().__init__()
         for name in _REQUIRED_PORTS:
             if not controller.HasInputPort(name):
@@ -57,7 +59,8 @@ class JointLoop(Diagram):
         builder = DiagramBuilder()
         reference = builder.AddNamedSystem("reference", BangBangSource(profile))
         builder.AddNamedSystem("controller", controller)
-        plant = builder.AddNamedSystem("plant", JointPlant(plant_inertia, friction))
+        plant = builder.AddNamedSystem("plant", JointPlant(
+            plant_inertia, friction, friction_as_printed=friction_as_printed))
         ideal_torque = abs(plant_inertia * profile.acceleration)
         metrics = builder.AddNamedSystem(
             "metrics", TrackingMetrics(torque_scale=ideal_torque if ideal_torque > 0 else 1.0))

@@ -15,35 +15,71 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from decoupled.fileio import atomic_path  # noqa: E402
 
+DEG = 180.0 / math.pi
 
-def save(fig, path, dpi: int = 120):
+
+def save(fig, path, dpi: int = 110):
     """Saves ``fig`` to ``path`` atomically and closes it."""
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
+        fig.savefig(tmp, dpi=dpi)
     plt.close(fig)
 
 
+def _finish(ax, xlabel=True):
+    ax.grid(True, alpha=0.3)
+    if xlabel:
+        ax.set_xlabel("time (s)")
+
+
+def tracking_figure(trace, *, title: str):
+    """Desired and actual angle (deg) above the tracking error θ − θd (mrad)."""
+    fig, (ax_angle, ax_error) = plt.subplots(
+        2, 1, figsize=(7, 5), sharex=True, height_ratios=(2, 1), constrained_layout=True)
+    ax_angle.plot(trace.time, trace.theta_desired * DEG, "k--", lw=1.2, label="desired θd")
+    ax_angle.plot(trace.time, trace.theta * DEG, lw=1.4, alpha=0.85, label="actual θ")
+    ax_angle.set_ylabel("joint angle (deg)")
+    ax_angle.set_title(title, fontsize=10)
+    ax_angle.legend(loc="lower right")
+    ax_error.plot(trace.time, trace.error * 1e3, color="tab:red", lw=1.2)
+    ax_error.set_ylabel("θ − θd (mrad)")
+    _finish(ax_angle, xlabel=False)
+    _finish(ax_error)
+    return fig
+
+
+def torque_figure(trace, *, title: str, ideal_torque=None):
+    """Actuator torque (N·m) and, if given, the ideal I·θ̈d at ``trace.time``."""
+    fig, ax = plt.subplots(figsize=(7, 3.8), constrained_layout=True)
+    if ideal_torque is not None:
+        ax.plot(trace.time, ideal_torque, "k--", lw=1.0, label="ideal I·θ̈d")
+    ax.plot(trace.time, trace.control, color="tab:green", lw=1.4, label="actuator τ")
+    ax.set_ylabel("torque (N·m)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="upper right")
+    _finish(ax)
+    return fig
+
+
 def plot_tracking(trace, *, title: str, path, ideal_torque=None):
-    """Angle (deg), tracking error (mrad) and torque (N·m) against time (s).
+    """Angle (deg), tracking error (mrad) and torque (N·m) against time (s), one file.
 
     ``ideal_torque``, if given, is I·θ̈d at ``trace.time`` (N·m), drawn dashed.
     """
     fig, (ax_angle, ax_error, ax_torque) = plt.subplots(
         3, 1, figsize=(7, 7.5), sharex=True, constrained_layout=True)
-    deg = 180.0 / math.pi
-    ax_angle.plot(trace.time, trace.theta_desired * deg, "k--", lw=1.2, label="desired θd")
-    ax_angle.plot(trace.time, trace.theta * deg, lw=1.4, label="actual θ")
-    ax_angle.set_ylabel("angle (deg)")
+    ax_angle.plot(trace.time, trace.theta_desired * DEG, "k--", lw=1.2, label="desired θd")
+    ax_angle.plot(trace.time, trace.theta * DEG, lw=1.4, alpha=0.85, label="actual θ")
+    ax_angle.set_ylabel("joint angle (deg)")
     ax_angle.legend(loc="lower right")
     ax_angle.set_title(title)
     ax_error.plot(trace.time, trace.error * 1e3, color="tab:red", lw=1.2)
-    ax_error.set_ylabel("error θ − θd (mrad)")
-    ax_torque.plot(trace.time, trace.control, color="tab:green", lw=1.4, label="actuator τ")
+    ax_error.set_ylabel("θ − θd (mrad)")
     if ideal_torque is not None:
         ax_torque.plot(trace.time, ideal_torque, "k--", lw=1.0, label="ideal I·θ̈d")
+    ax_torque.plot(trace.time, trace.control, color="tab:green", lw=1.4, label="actuator τ")
     ax_torque.set_ylabel("torque (N·m)")
-    ax_torque.set_xlabel("time (s)")
     ax_torque.legend(loc="upper right")
-    for ax in (ax_angle, ax_error, ax_torque):
-        ax.grid(True, alpha=0.3)
+    for ax in (ax_angle, ax_error):
+        _finish(ax, xlabel=False)
+    _finish(ax_torque)
     save(fig, path)

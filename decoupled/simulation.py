@@ -117,7 +117,8 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
              duration: float | None = None,
              config: SimulatorConfig | None = None,
              paper_step: float | None = None,
-             record: bool = False) -> SimulationResult:
+             record: bool = False,
+             friction_as_printed: bool = False) -> SimulationResult:
     """Runs one joint of inertia ``plant_inertia`` (kg·m²) under ``controller``.
 
     Args:
@@ -134,6 +135,8 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
         paper_step: h of the paper's ISE convention; defaults to the paper's
             value for this controller.
         record: keep per-step signals in ``result.trace``.
+        friction_as_printed: add τf as eq. (29) prints it, instead of
+            subtracting it (for showing that the printed sign is wrong).
 
     Raises:
         InputError: on a non-physical parameter.
@@ -150,7 +153,8 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
     paper_step = PAPER_ISE_STEP[name] if paper_step is None else float(paper_step)
 
     loop = JointLoop(build_controller(controller, design_inertia),
-                     plant_inertia=plant_inertia, profile=profile, friction=friction)
+                     plant_inertia=plant_inertia, profile=profile, friction=friction,
+                     friction_as_printed=friction_as_printed)
     builder = DiagramBuilder()
     builder.AddNamedSystem("loop", loop)
     loggers = {}
@@ -202,6 +206,7 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
         "design_inertia": design_inertia,
         "profile": _describe(profile),
         "friction": _describe(friction),
+        "friction_as_printed": friction_as_printed,
         "duration": duration,
         "integrator": {"scheme": config.integration_scheme,
                        "accuracy": config.accuracy if config.use_error_control else None,

@@ -54,9 +54,13 @@ class JointPlant(Diagram):
 
     With ``friction=None`` the joint is frictionless and the diagram holds the
     double integrator alone (no zero-valued friction block to evaluate).
+    ``friction_as_printed=True`` adds τf instead (eq. 29 as printed, which
+    pushes the joint along its motion); it exists only to show that the paper's
+    Table V is not reproduced that way.
     """
 
-    def __init__(self, inertia: float, friction: StribeckParameters | None = None):
+    def __init__(self, inertia: float, friction: StribeckParameters | None = None, *,
+                 friction_as_printed: bool = False):
         super().__init__()
         self._inertia = check_inertia(inertia, "plant inertia")
         builder = DiagramBuilder()
@@ -66,7 +70,8 @@ class JointPlant(Diagram):
         else:
             stribeck = builder.AddNamedSystem("friction", StribeckFriction(friction))
             net = builder.AddNamedSystem("net_torque", Adder(2, 1))
-            negate = builder.AddNamedSystem("oppose_motion", Gain(-1.0, 1))
+            sign, role = (1.0, "assist_motion") if friction_as_printed else (-1.0, "oppose_motion")
+            negate = builder.AddNamedSystem(role, Gain(sign, 1))
             velocity = builder.AddNamedSystem("velocity", Demultiplexer(2, 1))
             builder.Connect(integrator.get_output_port(), velocity.get_input_port())
             builder.Connect(velocity.get_output_port(1), stribeck.velocity_port)

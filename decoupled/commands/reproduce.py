@@ -1,0 +1,83 @@
+"""``decoupled reproduce``: every table and figure of the paper, one command.
+
+Writes DIR/tables.json, DIR/report.md, DIR/runs.json, DIR/figures/*.png and
+DIR/diagrams/*. Exit status 0 if every row is within its tolerance, 1 if not
+(the rows are named), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "reproduce", help="reproduce every table and figure of the paper",
+        description="Run every experiment of the paper and write tables.json, report.md "
+        "(paper | ours | difference, and the findings), figures/ and diagrams/ into DIR.")
+    parser.add_argument("--out", default="results", metavar="DIR",
+                        help="output folder (default results/)")
+    parser.add_argument("--jobs", type=int, metavar="N",
+                        help="worker processes (default: the CPUs available)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    return parser
+
+
+def run(args) -> int:
+    from decoupled.errors import InputError
+    from decoupled.fileio import write_text
+    from decoupled.reproduction.report import build_report, build_tables, to_json
+    from decoupled.reproduction.runner import default_workers, plan, run_all
+
+    start = time.perf_counter()
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} exists and is not a folder")
+    workers = default_workers() if args.jobs is None else args.jobs
+    if workers < 1:
+        raise InputError(f"--jobs must be at least 1, got {workers}")
+    for folder in (out, out / "figures", out / "diagrams"):
+        folder.mkdir(parents=True, exist_ok=True)
+
+    tasks = plan()
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    say(f"decoupled reproduce: {len(tasks)} tasks on {workers} worker(s) into {out}/")
+
+    def progress(done, total, task, seconds):
+        say(f"  [{done:2d}/{total}] {task.label} ({seconds:.2f} s)")
+
+    results = run_all(tasks, out, workers=workers, progress=progress)
+    document, records = build_tables(results)
+    extras = {t.key: results[t.key][1] for t in tasks if t.kind == "run"}
+    figures = sorted(f for _, payload in results.values() for f in payload.get("figures", []))
+    diagrams = sorted(f for _, payload in results.values() for f in payload.get("files", []))
+    wall = time.perf_counter() - start
+    report = build_report(document, records, extras, figures=figures, diagrams=diagrams,
+                          wall_time=wall, workers=workers)
+    runs = {key: {"seconds": seconds, **payload} for key, (seconds, payload) in results.items()}
+    write_text(out / "runs.json", json.dumps(runs, indent=2, ensure_ascii=False, default=list))
+    write_text(out / "tables.json", to_json(document))
+    write_text(out / "report.md", report)
+
+    failing = [(table, row) for table, entry in document.items() if table != "_about"
+               for row in entry["rows"] if row.get("within_tolerance") is False]
+    total = sum(1 for table, entry in document.items() if table not in ("_about",
+                "twisting_torque_deviation") for _ in entry["rows"])
+    say(f"wrote {out / 'tables.json'}, {out / 'report.md'}, {len(figures)} figures, "
+        f"{len(diagrams)} diagram files")
+    say(f"{total - len(failing)} of {total} rows within tolerance; "
+        f"total wall time {time.perf_counter() - start:.1f} s")
+    if failing:
+        for table, row in failing:
+            ident = ", ".join(f"{k} {row[k]}" for k in ("phase_lead_deg", "robot", "controller")
+                              if k in row)
+            print(f"outside tolerance: {table} [{ident}]: " + ", ".join(
+                f"{m} {100 * row['relative_difference'][m]:+.2f} % (tolerance "
+                f"{100 * row['tolerance'][m]:g} %)" for m in row["outside_tolerance"]),
+                file=sys.stderr)
+        return 1
+    return 0

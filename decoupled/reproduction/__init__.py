@@ -1,0 +1,1 @@
+"""Reproducing the paper: its experiments as rows, figures, and the report."""

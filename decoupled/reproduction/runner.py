@@ -1,0 +1,200 @@
+"""Running every experiment of the paper, in parallel, with progress.
+
+The work is a list of independent :class:`Task`s — one per table row, a few
+extra runs that the findings need, the static figures and the loop diagrams —
+spread over worker processes (``fork``, so pydrake is imported once). Each
+task draws its own figures and returns plain numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import os
+import time
+from pathlib import Path
+
+from decoupled.reproduction import figures
+from decoupled.reproduction.deviation import torque_deviation
+from decoupled.reproduction.rows import Row, all_rows
+from decoupled.scenarios import PAPER_PROFILE, arm
+
+#: Rows whose run also draws the paper's figures for that controller and arm.
+FIGURE_ROWS = {
+    ("table2_lead_2r", 70), ("table3_lead_3r", 70), ("section3_lqr_3r", "lqr"),
+    ("table4_uncertainty", "2R", "mrac"), ("table4_uncertainty", "3R", "mrac"),
+    ("table5_friction", "2R", "twisting"), ("table5_friction", "3R", "twisting"),
+}
+
+#: Accuracies of the twisting integrator-sensitivity study (the default is 1e-6).
+TWISTING_ACCURACIES = (1e-5, 1e-7)
+
+
+@dataclasses.dataclass(frozen=True)
+class Task:
+    """One unit of work. ``kind`` is "row", "run", "figure" or "diagram"."""
+
+    key: str
+    label: str
+    kind: str
+    row: Row | None = None
+    spec: dict = dataclasses.field(default_factory=dict)
+
+
+def _row_key(row: Row) -> str:
+    return row.table + "/" + "/".join(str(v) for v in row.fields.values())
+
+
+def _draws_figures(row: Row) -> bool:
+    return (row.table, *row.fields.values()) in FIGURE_ROWS
+
+
+def plan() -> list[Task]:
+    """Every task of ``decoupled reproduce``, longest first."""
+    tasks = []
+    for a in ("2r", "3r"):
+        tasks.append(Task(f"twisting_euler_{a}", f"Table V twisting {a.upper()}, explicit Euler "
+                          "at a fixed 1e-5 s (the paper's kind of integrator)", "run",
+                          spec={"what": "twisting_fixed_step", "robot": a,
+                                "scheme": "explicit_euler", "step": 1e-5}))
+    for a in ("2r", "3r"):
+        for accuracy in TWISTING_ACCURACIES:
+            tasks.append(Task(f"twisting_rk3_{a}_{accuracy:g}",
+                              f"Table V twisting {a.upper()}, RK3 at accuracy {accuracy:g}",
+                              "run", spec={"what": "twisting_accuracy", "robot": a,
+                                           "accuracy": accuracy}))
+    for row in all_rows():
+        tasks.append(Task(_row_key(row), row.label, "row", row=row))
+    tasks.append(Task("lqr_2r_section3", "Section 3.3 LQR on the 2R joint (Figs. 11-12)", "run",
+                      spec={"what": "lqr_2r_section3"}))
+    tasks.append(Task("friction_as_printed", "Table V MRAC 2R with eq. (29)'s printed +τf",
+                      "run", spec={"what": "friction_as_printed"}))
+    for name in ("profile", "bode", "friction"):
+        tasks.append(Task(f"figure_{name}", f"figure: {name}", "figure", spec={"name": name}))
+    for controller in ("lead", "lqr", "mrac", "twisting"):
+        tasks.append(Task(f"diagram_{controller}", f"diagram: {controller} loop", "diagram",
+                          spec={"controller": controller}))
+    return tasks
+
+
+def _metrics(result) -> dict:
+    return {"ise": result.ise, "ise_paper": result.ise_paper, "paper_step": result.paper_step,
+            "joule": result.joule, "max_torque": result.max_torque,
+            "final_error": result.final_error, "steps": result.steps,
+            "simulation_seconds": result.wall_time,
+            "integrator": result.parameters["integrator"]}
+
+
+def _run_row(row: Row, figure_folder: Path) -> dict:
+    from decoupled.simulation import simulate
+
+    draw = _draws_figures(row)
+    friction = arm(row.robot).friction if row.friction_scale else None
+    result = simulate(controller=row.controller_parameters(), plant_inertia=row.plant_inertia,
+                      design_inertia=row.design_inertia, friction=friction, record=draw)
+    out = _metrics(result)
+    if draw:
+        out["figures"] = figures.draw_run_figures(
+            result.trace, controller=row.controller, robot=row.robot,
+            plant_inertia=row.plant_inertia, design_inertia=row.design_inertia,
+            friction_scale=row.friction_scale, folder=figure_folder)
+        if row.controller == "twisting":
+            deviation = torque_deviation(result.trace, PAPER_PROFILE, row.plant_inertia)
+            with_friction = torque_deviation(result.trace, PAPER_PROFILE, row.plant_inertia,
+                                             friction=friction)
+            out["deviation"] = {"value": deviation.value, "at_time": deviation.at_time,
+                                "ideal_torque": abs(row.plant_inertia * PAPER_PROFILE.acceleration),
+                                "rise_times": deviation.rise_times,
+                                "value_ideal_with_friction": with_friction.value,
+                                "at_time_ideal_with_friction": with_friction.at_time}
+            out["figures"].append(figures.draw_deviation_figure(
+                result.trace, deviation, robot=row.robot, folder=figure_folder))
+    return out
+
+
+def _run_extra(spec: dict, figure_folder: Path) -> dict:
+    from decoupled.simulation import fixed_step_config, simulate
+    from pydrake.systems.analysis import SimulatorConfig
+
+    what = spec["what"]
+    if what == "lqr_2r_section3":
+        a = arm("2r")
+        result = simulate(controller=a.lqr, plant_inertia=a.design_inertia, record=True)
+        out = _metrics(result)
+        out["figures"] = figures.draw_run_figures(
+            result.trace, controller="lqr", robot="2r", plant_inertia=a.design_inertia,
+            design_inertia=a.design_inertia, friction_scale=0.0, folder=figure_folder)
+        return out
+    if what == "friction_as_printed":
+        a = arm("2r")
+        return _metrics(simulate(controller=a.mrac, plant_inertia=a.uncertain_inertia,
+                                 design_inertia=a.design_inertia, friction=a.friction,
+                                 friction_as_printed=True))
+    a = arm(spec["robot"])
+    if what == "twisting_fixed_step":
+        config = fixed_step_config(spec["step"], spec["scheme"])
+    else:
+        config = SimulatorConfig(integration_scheme="runge_kutta3", accuracy=spec["accuracy"],
+                                 max_step_size=1e-2, use_error_control=True)
+    return _metrics(simulate(controller=a.twisting, plant_inertia=a.uncertain_inertia,
+                             design_inertia=a.design_inertia, friction=a.friction,
+                             config=config))
+
+
+def run_task(task: Task, out_dir: Path) -> tuple[str, float, dict]:
+    """Runs ``task``, writing its files under ``out_dir``; returns (key, seconds, payload)."""
+    start = time.perf_counter()
+    figure_folder = out_dir / "figures"
+    if task.kind == "row":
+        payload = _run_row(task.row, figure_folder)
+    elif task.kind == "run":
+        payload = _run_extra(task.spec, figure_folder)
+    elif task.kind == "figure":
+        draw = {"profile": figures.draw_profile, "bode": figures.draw_bode,
+                "friction": figures.draw_friction}[task.spec["name"]]
+        payload = {"figures": [draw(figure_folder)]}
+    else:
+        from decoupled.diagrams import loop_graphviz, paper_loop, render
+        controller = task.spec["controller"]
+        written = render(loop_graphviz(paper_loop(controller)),
+                         out_dir / "diagrams" / f"{controller}_loop")
+        payload = {"files": [str(p.relative_to(out_dir)) for p in written]}
+    return task.key, time.perf_counter() - start, payload
+
+
+def _run_in_worker(args):
+    return run_task(*args)
+
+
+def default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_all(tasks: list[Task], out_dir: Path, *, workers: int, progress=None) -> dict:
+    """Runs ``tasks`` on ``workers`` processes; returns {key: (seconds, payload)}.
+
+    ``progress(done, total, task, seconds)`` is called as each task finishes.
+    """
+    by_key = {t.key: t for t in tasks}
+    results = {}
+    jobs = [(t, out_dir) for t in tasks]
+    if workers <= 1:
+        outcomes = map(_run_in_worker, jobs)
+        pool = None
+    else:
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        pool = multiprocessing.get_context(method).Pool(workers)
+        outcomes = pool.imap_unordered(_run_in_worker, jobs)
+    try:
+        for key, seconds, payload in outcomes:
+            results[key] = (seconds, payload)
+            if progress:
+                progress(len(results), len(tasks), by_key[key], seconds)
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+    return results
