@@ -141,7 +141,8 @@ class _Loop:
             else:
                 kc, T, alpha = lead_coefficients(g["phase_lead_deg"], g["crossover"],
                                                  design_inertia=case.design_inertia)
-            # Gc = b1 + (b0 − b1 a0)/(s + a0): feedthrough b1 = Kc/α, pole −a0 = −1/(αT).
+            # Gc = b1 + (b0 − b1 a0)/(s + a0) with b1 = Kc/α (the feedthrough), b0 = Kc/(αT)
+            # and a0 = 1/(αT) (the pole); state c: c' = −a0 c + bx (θd − θ), u = c + b1 (θd − θ).
             self.b1 = kc / alpha
             self.a0 = 1.0 / (alpha * T)
             self.bx = kc / (alpha * T) - self.b1 * self.a0
@@ -180,17 +181,6 @@ class _Loop:
             acc = self.desired(t, piece)[2]
             return xc * (acc - 2.0 * self.lam * ed - self.lam**2 * e)
         return -self.mu * signed_power(ed, self.eps) - self.nu * signed_power(e, self.p1)
-
-    def controller_derivative(self, t, y, piece):
-        e, ed, xc = y[0], y[1], y[2]
-        name = self.case.controller
-        if name == "lead":
-            return -self.a0 * xc + self.bx * (-e)
-        if name == "mrac":
-            acc = self.desired(t, piece)[2]
-            v = acc - 2.0 * self.lam * ed - self.lam**2 * e
-            return -self.gamma * v * (ed + self.lam * e)
-        return 0.0
 
     def velocity(self, t, y, piece):
         return self.desired(t, piece)[1] + y[1]

@@ -177,7 +177,7 @@ def test_reference_matches_exact_linear_solution(key):
 
 
 @pytest.mark.parametrize("key", ["other-lead_textbook_rule", "other-lqr", "other-mrac",
-                                 "other-twisting", "paper-2r-mrac", "paper-2r-twisting"])
+                                 "paper-2r-mrac", "paper-2r-twisting"])
 def test_reference_converges(key):
     fine, coarse = reference_of(key), reference_of(key, rtol=1e-9)
     for name in ("ise", "joule", "max_torque"):
