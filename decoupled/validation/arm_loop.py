@@ -1,0 +1,248 @@
+"""Every actuator of a ``MultibodyPlant`` under its own one-joint controller.
+
+The same controllers that :func:`decoupled.simulation.simulate` closes
+around a double integrator, here closed around the full multibody dynamics
+(gravity, Coriolis and centrifugal terms included) of a URDF::
+
+    references ─[φd,i, φ̇d,i, φ̈d,i]─▶ controller i ─τφ,i─┐
+         ▲                               ▲              ├─▶ u = B (τφ − τf) ─▶ plant
+         │                               └─[φi, φ̇i]─ Sφ ◀─ [q; v] ────────────┘
+         └──────────────▶ metrics (ISE, Joule, max |τφ|) per actuator
+
+:func:`build_decoupled_loop` is the user API: it checks that the model is
+dynamically decoupled (refusing it otherwise, unless ``allow_coupled=True``),
+designs each actuator's controller for that actuator's inertia, and builds
+the loop. :class:`ArmLoop` takes ready-made controller systems.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder, System
+from pydrake.systems.primitives import Multiplexer
+
+from decoupled.controllers import build_controller
+from decoupled.decoupling import check_decoupling
+from decoupled.errors import InputError, ModelError
+from decoupled.models.loading import LoadedModel, load_model
+from decoupled.validation.design import ArmDesign, design_controllers
+from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_reference
+from decoupled.validation.wiring import initial_plant_state, wire_arm
+
+_REQUIRED_PORTS = ("estimated_state", "desired_state")
+
+
+def as_model(model) -> LoadedModel:
+    """``model`` itself, or the model loaded from a bundled name or a path."""
+    return model if isinstance(model, LoadedModel) else load_model(model)
+
+
+def build_into(builder: DiagramBuilder, diagram: Diagram, model: LoadedModel) -> None:
+    """``builder.BuildInto(diagram)``, with a clear error if the model's plant
+    is already part of another diagram."""
+    try:
+        builder.BuildInto(diagram)
+    except RuntimeError as e:
+        if "already been built into" in str(e):
+            raise InputError(f"the plant of model '{model.name}' is already part of "
+                             "another closed loop; load the model again for each loop"
+                             ) from None
+        raise
+
+
+class ArmLoop(Diagram):
+    """Per-actuator controllers on a continuous ``MultibodyPlant``.
+
+    Output ports (n actuators, vectors in the actuator map's order):
+        plant_state: [q (rad); v (rad/s)], the plant's state.
+        actuator_state: [φ (rad, n); φ̇ (rad/s, n)], φ = T q.
+        desired_state: [φd (rad, n); φ̇d (rad/s, n)].
+        desired_acceleration: [φ̈d (rad/s², n)].
+        control: τφ (N·m, n), the controllers' actuator torques.
+        actuation: u = B (τφ − τf) (N·m, one per Drake joint actuator), the
+            commanded plant input before Drake clamps it to the effort limits.
+        tracking_error: e = φ − φd (rad, n).
+        ise: ∫e²dt (rad²·s, n).
+        joule: ∫τφ²dt (N²·m²·s, n).
+        friction_torque: τf (N·m, n), only with friction.
+    After a simulation, :meth:`max_torque` gives max |τφ| per actuator (N·m).
+
+    Args:
+        model: a LoadedModel whose plant is in no other diagram.
+        controllers: one system per actuator with input ports
+            ``estimated_state`` [φi, φ̇i], ``desired_state`` [φd,i, φ̇d,i]
+            (optionally ``desired_acceleration``) and output ``control``.
+        reference: the motion of every actuator.
+        friction: None, one StribeckParameters for every actuator, or one each.
+        torque_scales: per actuator, the torque (N·m) that counts as one for
+            error control of the Joule integral (see TrackingMetrics).
+        enforce_effort_limits: keep Drake's clamping of the actuation at the
+            actuators' effort limits; by default they are lifted (see
+            :mod:`decoupled.validation.wiring`).
+    """
+
+    def __init__(self, model: LoadedModel, controllers: Sequence[System],
+                 reference: ArmReference, *, friction=None,
+                 torque_scales: Sequence[float] | None = None,
+                 enforce_effort_limits: bool = False):
+        super().__init__()
+        n = len(model.actuator_map.names)
+        controllers = tuple(controllers)
+        if len(controllers) != n:
+            raise InputError(f"{len(controllers)} controllers for {n} actuators")
+        for controller in controllers:
+            for name in _REQUIRED_PORTS:
+                if not controller.HasInputPort(name):
+                    raise InputError(f"controller {controller.get_name()!r} has no input "
+                                     f"port {name!r}")
+            if not controller.HasOutputPort("control"):
+                raise InputError(f"controller {controller.get_name()!r} has no output "
+                                 "port 'control'")
+        builder = DiagramBuilder()
+        wiring = wire_arm(builder, model, reference, friction=friction,
+                          torque_scales=torque_scales,
+                          enforce_effort_limits=enforce_effort_limits)
+        controls = builder.AddNamedSystem("stack_controls", Multiplexer([1] * n))
+        for i, controller in enumerate(controllers):
+            builder.AddNamedSystem(f"controller_{i}", controller)
+            builder.Connect(wiring.joint_state_ports[i],
+                            controller.GetInputPort("estimated_state"))
+            builder.Connect(wiring.reference.joint_desired_state_ports[i],
+                            controller.GetInputPort("desired_state"))
+            if controller.HasInputPort("desired_acceleration"):
+                builder.Connect(wiring.reference.joint_desired_acceleration_ports[i],
+                                controller.GetInputPort("desired_acceleration"))
+            builder.Connect(controller.GetOutputPort("control"), controls.get_input_port(i))
+        wiring.close(builder, controls.get_output_port())
+        build_into(builder, self, model)
+        self._model = model
+        self._reference = reference
+        self._controllers = controllers
+        self._wiring = wiring
+        self._initial_state = initial_plant_state(wiring, reference)
+        self._friction = wiring.friction.parameters if wiring.friction is not None else None
+        self.design: ArmDesign | None = None
+
+    @property
+    def model(self) -> LoadedModel:
+        return self._model
+
+    @property
+    def plant(self):
+        return self._model.plant
+
+    @property
+    def reference(self) -> ArmReference:
+        return self._reference
+
+    @property
+    def controllers(self) -> tuple[System, ...]:
+        return self._controllers
+
+    @property
+    def Cq(self) -> np.ndarray:
+        """φ = Cq q."""
+        return self._wiring.Cq
+
+    @property
+    def Cv(self) -> np.ndarray:
+        """φ̇ = Cv v."""
+        return self._wiring.Cv
+
+    @property
+    def B(self) -> np.ndarray:
+        """Plant actuation u = B τφ."""
+        return self._wiring.B
+
+    @property
+    def friction(self):
+        """Each actuator's StribeckParameters, or None."""
+        return self._friction
+
+    def description(self) -> dict:
+        """What the loop is made of, JSON-ready."""
+        return {"loop": "per-actuator controllers",
+                "enforce_effort_limits": self._wiring.enforce_effort_limits,
+                "design": self.design.to_dict() if self.design is not None else None,
+                "friction": None if self._friction is None else
+                [dataclasses.asdict(f) for f in self._friction]}
+
+    def max_torque(self, root_context) -> np.ndarray:
+        """max |τφ| (N·m) per actuator over the steps simulated so far, from
+        the context of this loop or of any diagram that contains it."""
+        metrics = self._wiring.metrics
+        return metrics.max_torque(metrics.GetMyContextFromRoot(root_context))
+
+    def set_initial_state(self, root_context) -> None:
+        """Puts the plant at rest at q0 = T⁻¹ φ0, in the context of this loop
+        or of any diagram that contains it."""
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        self.plant.SetPositionsAndVelocities(plant_context, self._initial_state)
+
+
+def build_arm_loop(model, design: ArmDesign, reference: ArmReference, *,
+                   friction=None, enforce_effort_limits: bool = False) -> ArmLoop:
+    """The loop with each actuator's controller built from ``design``."""
+    model = as_model(model)
+    controllers = [build_controller(p, i) for p, i in zip(design.parameters, design.inertias)]
+    scales = [_torque_scale(i, profile.acceleration)
+              for i, profile in zip(design.inertias, reference.profiles)]
+    loop = ArmLoop(model, controllers, reference, friction=friction, torque_scales=scales,
+                   enforce_effort_limits=enforce_effort_limits)
+    loop.design = design
+    return loop
+
+
+def _torque_scale(inertia: float, acceleration: float) -> float:
+    """I·|a|, the ideal bang-bang torque, as JointLoop uses (1 N·m if zero)."""
+    scale = abs(inertia * acceleration)
+    return scale if scale > 0 else 1.0
+
+
+def build_decoupled_loop(model, controller="lqr", *, arm=None, targets=None, initial=None,
+                         duration: float = DEFAULT_DURATION, friction=None,
+                         allow_coupled: bool = False, enforce_effort_limits: bool = False,
+                         samples: int = 100) -> ArmLoop:
+    """A closed loop of per-joint controllers on a dynamically decoupled arm.
+
+    Args:
+        model: a LoadedModel, a bundled model name or a URDF path.
+        controller: "lead", "lqr", "mrac" or "twisting" (the paper's gains
+            for ``arm``, redesigned for each actuator's inertia), or
+            ControllerParameters (one for all actuators, or one each).
+        arm: "2r" or "3r" (or an ``Arm``): whose paper gains to redesign.
+        targets: φf (rad) per actuator, or one for all; default 90°.
+        initial: φ0 (rad), likewise; default 0.
+        duration: tf of the bang-bang motion (s).
+        friction: None, StribeckParameters for all actuators, or one each.
+        allow_coupled: build the loop even if the model is not decoupled;
+            controllers are then designed for the actuator inertias at the
+            nominal configuration q = 0 and ignore coupling and gravity.
+        enforce_effort_limits: keep Drake's clamping at the effort limits
+            (default: lifted, like the double-integrator model; runs still
+            report torques above the URDF's limits).
+        samples: configurations for the decoupling check.
+
+    Raises:
+        ModelError: if the model is not decoupled and ``allow_coupled`` is
+            false, or cannot be closed in a loop.
+        InputError: on bad targets, duration or controller parameters.
+    """
+    model = as_model(model)
+    report = check_decoupling(model.plant, model.actuator_map, samples=samples)
+    if not report.decoupled and not allow_coupled:
+        details = "; ".join(
+            f"{c.name.replace('_', ' ')} {c.value:.3g} {c.unit} > tolerance "
+            f"{c.tolerance:.3g} {c.unit}" for c in report.conditions if not c.ok)
+        raise ModelError(
+            f"model '{model.name}' is not dynamically decoupled ({details}), so per-joint "
+            "double-integrator designs do not describe it; run `decoupled check` on it, "
+            "or pass allow_coupled=True to design for its inertias at q = 0 anyway")
+    reference = arm_reference(model.actuator_map, model.joint_limits, targets=targets,
+                              initial=initial, duration=duration)
+    design = design_controllers(model, controller, arm=arm, report=report)
+    return build_arm_loop(model, design, reference, friction=friction,
+                          enforce_effort_limits=enforce_effort_limits)

@@ -1,0 +1,64 @@
+"""What the per-joint model leaves out, along the reference, in N·m.
+
+The per-joint design assumes actuator i obeys τφ,i = I_i φ̈i. Along the
+reference motion the arm really needs (inverse dynamics, in actuator
+coordinates τφ = T⁻ᵀ τq, φ = T q)
+
+    τφ = T⁻ᵀ [M(q) q̈ + C(q, q̇) q̇ − τg(q)]
+       = I φ̈  +  T⁻ᵀ M(q) q̈ − I φ̈  +  T⁻ᵀ C(q, q̇) q̇  +  T⁻ᵀ (−τg(q))
+         model    inertia: coupling     Coriolis and       gravity
+                  and variation         centrifugal
+
+:func:`reference_torques` evaluates each term with the plant's
+``CalcMassMatrix``, ``CalcBiasTerm`` and ``CalcGravityGeneralizedForces`` on
+samples of the reference and reports each term's largest magnitude per
+actuator. On a decoupled arm every term but the model's is zero (to rounding);
+on a coupled arm they are the torques that the simple controllers must
+reject as disturbances.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from decoupled.validation.reference import ArmReference
+from decoupled.validation.wiring import coordinate_matrices
+
+TERMS = ("model", "inertia_coupling", "velocity", "gravity", "total", "deviation")
+
+
+def reference_torques(model, reference: ArmReference, inertias, *,
+                      samples: int = 201) -> list[dict]:
+    """Per actuator, the largest |torque| (N·m) of each term over ``samples``
+    instants of the reference on [0, tf]: ``model`` (I φ̈d), ``inertia_coupling``,
+    ``velocity`` (Coriolis and centrifugal), ``gravity``, ``total`` (the
+    inverse-dynamics torque) and ``deviation`` (total − model)."""
+    plant = model.plant
+    Cq, Cv = coordinate_matrices(plant, model.actuator_map)
+    Cq_inv, Cv_inv = np.linalg.inv(Cq), np.linalg.inv(Cv)
+    to_actuators = Cv_inv.T
+    inertias = np.asarray(inertias, dtype=float)
+    times = np.linspace(0.0, reference.duration, int(samples))
+    profiles = reference.profiles
+    paths = np.array([p.sample(times) for p in profiles])  # n × 3 × N
+    context = plant.CreateDefaultContext()
+    peaks = {term: np.zeros(len(profiles)) for term in TERMS}
+    for k in range(times.size):
+        phi, phi_dot, phi_ddot = paths[:, 0, k], paths[:, 1, k], paths[:, 2, k]
+        plant.SetPositions(context, Cq_inv @ phi)
+        plant.SetVelocities(context, Cv_inv @ phi_dot)
+        vdot = Cv_inv @ phi_ddot
+        terms = {
+            "model": inertias * phi_ddot,
+            "inertia_coupling": to_actuators @ (plant.CalcMassMatrix(context) @ vdot)
+            - inertias * phi_ddot,
+            "velocity": to_actuators @ plant.CalcBiasTerm(context),
+            "gravity": -(to_actuators @ plant.CalcGravityGeneralizedForces(context)),
+        }
+        terms["total"] = (terms["model"] + terms["inertia_coupling"] + terms["velocity"]
+                          + terms["gravity"])
+        terms["deviation"] = terms["total"] - terms["model"]
+        for term, value in terms.items():
+            np.maximum(peaks[term], np.abs(value), out=peaks[term])
+    return [{"joint": name, **{f"max_{term}_torque": float(peaks[term][i]) for term in TERMS}}
+            for i, name in enumerate(reference.names)]

@@ -1,0 +1,259 @@
+"""Simulate an arm's closed loop and collect each actuator's metrics.
+
+:func:`simulate_arm` runs an :class:`~decoupled.validation.arm_loop.ArmLoop`
+(or a :class:`~decoupled.validation.computed_torque.ComputedTorqueLoop`)
+with Drake's ``Simulator`` over [0, horizon] under the same integrator as the
+one-joint :func:`decoupled.simulation.simulate` (RK3, error control at
+accuracy 1e-6, by default), so that on a decoupled arm the two can be
+compared number for number. It records every step (C++ loggers) and checks
+the run against the model's limits: Drake's continuous plant clamps the
+actuation to the effort limits (so a commanded torque above a limit is not
+what the arm received) and does not enforce position or speed limits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator, SimulatorConfig,
+                                      SimulatorStatus)
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.primitives import LogVectorOutput
+
+from decoupled.errors import InputError, SimulationError
+from decoupled.simulation import default_simulator_config
+
+_LOGGED = ("plant_state", "actuator_state", "desired_state", "control", "actuation")
+
+
+@dataclasses.dataclass(frozen=True)
+class JointMetrics:
+    """One actuator's metrics over [0, horizon] (SI units).
+
+    Attributes:
+        joint: the actuator's name.
+        ise: ∫e²dt (rad²·s), e = φ − φd.
+        joule: ∫τφ²dt (N²·m²·s).
+        max_torque: max |τφ| (N·m).
+        final_error: e at the end (rad).
+    """
+
+    joint: str
+    ise: float
+    joule: float
+    max_torque: float
+    final_error: float
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmTrace:
+    """Signals at every integrator step: time (s, N); per actuator (n × N)
+    φ, φ̇, φd, φ̇d (rad, rad/s) and τφ (N·m); the plant's q, v (rad, rad/s)
+    and commanded actuation u (N·m) per Drake actuator."""
+
+    time: np.ndarray
+    phi: np.ndarray
+    phi_dot: np.ndarray
+    phi_desired: np.ndarray
+    phi_dot_desired: np.ndarray
+    control: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    actuation: np.ndarray
+
+    @property
+    def error(self) -> np.ndarray:
+        """e = φ − φd (rad), n × N."""
+        return self.phi - self.phi_desired
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmResult:
+    """One closed-loop run of an arm.
+
+    Attributes:
+        model: the model's name.
+        joints: per-actuator metrics.
+        steps, derivative_evaluations: integrator statistics.
+        wall_time: seconds spent in ``AdvanceTo``.
+        actuation_peaks: max |u| per Drake joint actuator (N·m), commanded.
+        effort_limits: the actuators' effort limits (N·m).
+        warnings: limits the run exceeded, in words.
+        parameters: what the run used (controllers, reference, friction, integrator).
+        trace: every step's signals.
+    """
+
+    model: str
+    joints: tuple[JointMetrics, ...]
+    steps: int
+    derivative_evaluations: int
+    wall_time: float
+    actuation_peaks: tuple[float, ...]
+    effort_limits: tuple[float, ...]
+    warnings: tuple[str, ...]
+    parameters: dict
+    trace: ArmTrace = dataclasses.field(repr=False)
+
+    def metric(self, name: str) -> np.ndarray:
+        """One metric ("ise", "joule", "max_torque", "final_error") per actuator."""
+        return np.array([getattr(j, name) for j in self.joints])
+
+    def to_dict(self) -> dict:
+        return {"model": self.model, "joints": [j.to_dict() for j in self.joints],
+                "steps": self.steps, "derivative_evaluations": self.derivative_evaluations,
+                "wall_time": self.wall_time,
+                "actuation_peaks": list(self.actuation_peaks),
+                "effort_limits": [x if math.isfinite(x) else None for x in self.effort_limits],
+                "warnings": list(self.warnings), "parameters": self.parameters}
+
+
+def integrator_description(config: SimulatorConfig) -> dict:
+    return {"scheme": config.integration_scheme,
+            "accuracy": config.accuracy if config.use_error_control else None,
+            "max_step_size": config.max_step_size,
+            "error_control": config.use_error_control}
+
+
+DEFAULT_MAX_STEPS = 200_000
+"""Step budget of one run; a loop that needs more is reported, not waited for."""
+
+
+def simulate_arm(*, loop, horizon: float | None = None,
+                 config: SimulatorConfig | None = None,
+                 max_steps: int = DEFAULT_MAX_STEPS) -> ArmResult:
+    """Runs ``loop`` from rest at its reference's φ0 over [0, horizon].
+
+    Args:
+        loop: an ArmLoop or ComputedTorqueLoop (not yet in another diagram).
+        horizon: simulated time (s); defaults to the reference's duration tf,
+            over which the paper takes its metrics.
+        config: Drake ``SimulatorConfig``; defaults to
+            :func:`decoupled.simulation.default_simulator_config`.
+        max_steps: integrator steps allowed before the run is abandoned (a
+            saturated or nearly unstable loop can make error control take
+            tiny steps for minutes).
+
+    Raises:
+        InputError: on a non-positive horizon.
+        SimulationError: if the integrator fails, the loop diverges or it
+            needs more than ``max_steps`` steps.
+    """
+    reference = loop.reference
+    horizon = reference.duration if horizon is None else float(horizon)
+    if not (math.isfinite(horizon) and horizon > 0):
+        raise InputError(f"horizon must be positive, got {horizon} s")
+    config = config or default_simulator_config()
+
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("loop", loop)
+    loggers = {name: LogVectorOutput(loop.GetOutputPort(name), builder) for name in _LOGGED}
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(config, simulator)
+    context = simulator.get_mutable_context()
+    loop.set_initial_state(context)
+    loop_context = loop.GetMyContextFromRoot(context)
+    integrator = simulator.get_integrator()
+
+    def monitor(root_context):
+        if integrator.get_num_steps_taken() > max_steps:
+            return EventStatus.ReachedTermination(diagram, "step budget exhausted")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        status = simulator.AdvanceTo(horizon)
+    except (RuntimeError, OverflowError, ValueError) as e:
+        raise SimulationError(
+            f"{loop.model.name}: simulation failed at t = {context.get_time():.6g} s "
+            f"(the loop probably diverged): {e}") from None
+    wall_time = time.perf_counter() - start
+    if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+        raise SimulationError(
+            f"{loop.model.name}: gave up after {max_steps} integrator steps at "
+            f"t = {context.get_time():.4g} s of {horizon:g} s ({wall_time:.1f} s of wall "
+            "time); the loop is probably saturated or nearly unstable (see "
+            "enforce_effort_limits) — raise max_steps to wait longer")
+
+    names = tuple(reference.names)
+    n = len(names)
+    ise = loop.GetOutputPort("ise").Eval(loop_context)
+    joule = loop.GetOutputPort("joule").Eval(loop_context)
+    max_torque = loop.max_torque(context)
+    final_error = loop.GetOutputPort("tracking_error").Eval(loop_context)
+    span = max(float(np.max(np.abs(np.subtract(reference.targets, reference.initial)))), 1.0)
+    values = np.concatenate([ise, joule, max_torque, final_error])
+    if not np.all(np.isfinite(values)) or np.max(np.abs(final_error)) > 10.0 * span:
+        raise SimulationError(
+            f"{loop.model.name}: the loop diverged: final tracking errors "
+            f"{', '.join(f'{e:.3g}' for e in final_error)} rad")
+
+    logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
+    nq = loop.plant.num_positions()
+    plant_state = logs["plant_state"].data()
+    actuator_state = logs["actuator_state"].data()
+    desired = logs["desired_state"].data()
+    trace = ArmTrace(
+        time=logs["control"].sample_times().copy(),
+        phi=actuator_state[:n].copy(), phi_dot=actuator_state[n:].copy(),
+        phi_desired=desired[:n].copy(), phi_dot_desired=desired[n:].copy(),
+        control=logs["control"].data().copy(),
+        q=plant_state[:nq].copy(), v=plant_state[nq:].copy(),
+        actuation=logs["actuation"].data().copy())
+
+    peaks, limits, warnings = _check_limits(loop, trace)
+    parameters = {"horizon": horizon, "reference": reference.to_dict(),
+                  "integrator": integrator_description(config),
+                  **getattr(loop, "description", lambda: {})()}
+    joints = tuple(JointMetrics(joint=names[i], ise=float(ise[i]), joule=float(joule[i]),
+                                max_torque=float(max_torque[i]),
+                                final_error=float(final_error[i])) for i in range(n))
+    return ArmResult(model=loop.model.name, joints=joints,
+                     steps=integrator.get_num_steps_taken(),
+                     derivative_evaluations=integrator.get_num_derivative_evaluations(),
+                     wall_time=wall_time, actuation_peaks=peaks, effort_limits=limits,
+                     warnings=warnings, parameters=parameters, trace=trace)
+
+
+def _check_limits(loop, trace: ArmTrace):
+    """Commanded actuation peaks, the URDF's effort limits and warnings
+    about the limits the run exceeded."""
+    plant = loop.plant
+    limits_of = dict(zip(loop.model.joint_limits.names, loop.model.joint_limits.effort))
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
+    peaks = tuple(float(np.max(np.abs(row))) if row.size else 0.0 for row in trace.actuation)
+    limits = tuple(float(limits_of.get(a.joint().name(), math.inf)) for a in actuators)
+    enforced = math.isfinite(actuators[0].effort_limit()) if actuators else False
+    consequence = ("Drake clamped the actuation, so the arm received less than the "
+                   "controller asked" if enforced else
+                   "a real actuator would saturate (limits not enforced in this run)")
+    warnings = []
+    for actuator, peak, limit in zip(actuators, peaks, limits):
+        if peak > limit:
+            warnings.append(
+                f"{actuator.name()} (joint '{actuator.joint().name()}'): commanded "
+                f"{peak:.4g} N·m exceeds its effort limit {limit:.4g} N·m; {consequence}")
+    for i, joint in enumerate(loop.model.joint_limits.names):
+        j = plant.GetJointByName(joint)
+        q = trace.q[j.position_start()]
+        v = trace.v[j.velocity_start()]
+        lo, hi = loop.model.joint_limits.lower[i], loop.model.joint_limits.upper[i]
+        if q.size and (q.min() < lo or q.max() > hi):
+            warnings.append(
+                f"joint '{joint}' left its position limits [{math.degrees(lo):.1f}, "
+                f"{math.degrees(hi):.1f}] deg (reached {math.degrees(q.min()):.1f} .. "
+                f"{math.degrees(q.max()):.1f} deg); the continuous plant does not "
+                "enforce them")
+        speed = loop.model.joint_limits.velocity[i]
+        if v.size and np.max(np.abs(v)) > speed:
+            warnings.append(f"joint '{joint}' exceeded its speed limit {speed:.3g} rad/s "
+                            f"(reached {np.max(np.abs(v)):.3g} rad/s)")
+    return peaks, limits, tuple(warnings)
