@@ -9,7 +9,6 @@ designed for the given *design* inertia (the controller's model of the joint).
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Union
 
 from pydrake.systems.framework import System
@@ -17,6 +16,7 @@ from pydrake.systems.framework import System
 from decoupled.errors import InputError
 from decoupled.systems.lead import (LeadController, LeadDesign, design_lead_paper,
                                     design_lead_textbook)
+from decoupled.systems.joint_plant import check_inertia
 from decoupled.systems.lqr import LqrController, LqrWeights
 from decoupled.systems.mrac import MracController, MracParameters
 from decoupled.systems.twisting import TwistingController, TwistingParameters
@@ -70,9 +70,7 @@ def controller_name(parameters: ControllerParameters) -> str:
 
 def build_controller(parameters: ControllerParameters, design_inertia: float) -> System:
     """A Drake system for ``parameters``, designed for ``design_inertia`` (kg·m²)."""
-    if not (isinstance(design_inertia, (int, float)) and math.isfinite(design_inertia)
-            and design_inertia > 0):
-        raise InputError(f"design inertia must be positive, got {design_inertia} kg·m²")
+    design_inertia = check_inertia(design_inertia, "design inertia")
     name = controller_name(parameters)
     if name == "lead":
         return LeadController(parameters.design(design_inertia))

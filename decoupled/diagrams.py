@@ -9,6 +9,7 @@ source is written, and the caller is told so.
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -34,9 +35,33 @@ def paper_loop(controller: str, robot: str = "2r", friction_scale: float = 1.0):
     return loop
 
 
+# Drake names graph nodes after each system's process-wide id (``s42``,
+# ``cluster42diagram``...), which depends on what was built before.
+_SYSTEM_ID = re.compile(r"(digraph _|clusters?|\bs)(\d+)(?=diagram\b|subsystems\b|out\b|in\b|\b| \{)")
+
+
 def loop_graphviz(loop) -> str:
-    """DOT source of ``loop`` with every nested diagram expanded."""
-    return loop.GetGraphvizString()
+    """DOT source of ``loop`` with every nested diagram expanded.
+
+    System ids are renumbered in order of appearance and each run of edges is
+    sorted (Drake emits them in memory order), so the same loop gives the same
+    text in any process and the committed ``diagrams/`` stay stable.
+    """
+    ids: dict[str, int] = {}
+
+    def renumber(match):
+        number = ids.setdefault(match.group(2), len(ids) + 1)
+        return f"{match.group(1)}{number}"
+
+    lines = _SYSTEM_ID.sub(renumber, loop.GetGraphvizString()).split("\n")
+    out, edges = [], []
+    for line in lines:
+        if " -> " in line:
+            edges.append(line)
+            continue
+        out += sorted(edges) + [line]
+        edges = []
+    return "\n".join(out + sorted(edges))
 
 
 def dot_available() -> bool:

@@ -35,7 +35,8 @@ class JointLoop(Diagram):
         tracking_error: e = θ − θd (rad).
         ise: ∫e²dt (rad²·s).
         joule: ∫τ²dt (N²·m²·s).
-        max_torque: max |τ| (N·m).
+    After a simulation, :meth:`max_torque` gives max |τ| (N·m).
+    The joint starts at rest at the profile's θ0.
 
     Args:
         controller: a system with input ports ``estimated_state`` and
@@ -60,10 +61,12 @@ class JointLoop(Diagram):
         reference = builder.AddNamedSystem("reference", BangBangSource(profile))
         builder.AddNamedSystem("controller", controller)
         plant = builder.AddNamedSystem("plant", JointPlant(
-            plant_inertia, friction, friction_as_printed=friction_as_printed))
+            plant_inertia, friction, initial_angle=profile.theta_0,
+            friction_as_printed=friction_as_printed))
         ideal_torque = abs(plant_inertia * profile.acceleration)
         metrics = builder.AddNamedSystem(
-            "metrics", TrackingMetrics(torque_scale=ideal_torque if ideal_torque > 0 else 1.0))
+            "metrics", TrackingMetrics(torque_scale=ideal_torque if ideal_torque > 0 else 1.0,
+                                       switch_times=profile.switch_times))
         stack = builder.AddNamedSystem("stack_states", Multiplexer([2, 2]))
         error = builder.AddNamedSystem("tracking_error", MatrixGain(np.array([[1.0, 0.0, -1.0, 0.0]])))
 
@@ -88,10 +91,10 @@ class JointLoop(Diagram):
         builder.ExportOutput(error.get_output_port(), "tracking_error")
         builder.ExportOutput(metrics.ise_port, "ise")
         builder.ExportOutput(metrics.joule_port, "joule")
-        builder.ExportOutput(metrics.max_torque_port, "max_torque")
         builder.BuildInto(self)
         self._profile = profile
         self._plant_inertia = plant.inertia
+        self._metrics = metrics
 
     @property
     def profile(self) -> BangBangProfile:
@@ -100,3 +103,7 @@ class JointLoop(Diagram):
     @property
     def plant_inertia(self) -> float:
         return self._plant_inertia
+
+    def max_torque(self, context) -> float:
+        """max |τ| (N·m) over the steps simulated in this loop's ``context``."""
+        return self._metrics.max_torque(self.GetSubsystemContext(self._metrics, context))

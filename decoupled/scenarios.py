@@ -53,9 +53,10 @@ class Arm:
 
     def controller(self, name: str):
         """The paper's parameters for controller ``name``."""
-        if name not in ("lead", "lqr", "mrac", "twisting"):
+        key = name.lower() if isinstance(name, str) else name
+        if key not in ("lead", "lqr", "mrac", "twisting"):
             raise InputError(f"unknown controller {name!r}; choose lead, lqr, mrac or twisting")
-        return getattr(self, name)
+        return getattr(self, key)
 
     @property
     def friction(self) -> StribeckParameters:

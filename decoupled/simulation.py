@@ -179,7 +179,7 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
 
     ise = loop.GetOutputPort("ise").Eval(loop_context)[0]
     joule = loop.GetOutputPort("joule").Eval(loop_context)[0]
-    max_torque = loop.GetOutputPort("max_torque").Eval(loop_context)[0]
+    max_torque = loop.max_torque(loop_context)
     final_error = loop.GetOutputPort("tracking_error").Eval(loop_context)[0]
     span = max(abs(profile.theta_f - profile.theta_0), 1.0)
     if not all(math.isfinite(v) for v in (ise, joule, max_torque, final_error)) \

@@ -258,11 +258,8 @@ def test_same_loop_at_a_stable_step_does_not_diverge():
     assert d.joule == pytest.approx(reference_of("paper-2r-lqr").joule, rel=0.01)
 
 
-# ------------------------------------------------------------ known problem ---
+# ------------------------------------------------------------- initial angle ---
 
-@pytest.mark.xfail(strict=True, reason="simulate() starts the plant at θ = 0, not at the "
-                   "profile's θ0 (JointPlant's default state), so a θ0 ≠ 0 run begins "
-                   "with a θ0 step error")
 def test_simulate_starts_at_theta_0():
     profile = BangBangProfile(0.3, 1.2, 1.0)
     kwargs = dict(controller=LqrWeights(6.0e5, 2.0e4, 0.05), plant_inertia=0.4,

@@ -20,7 +20,7 @@ from decoupled.systems.twisting import TwistingParameters
 PROFILE = BangBangProfile(0.0, math.pi / 2, 1.0)
 LQR = LqrWeights(6.0e5, 2.0e4, 0.05)
 OUTPUTS = {"state": 2, "desired_state": 2, "control": 1, "tracking_error": 1,
-           "ise": 1, "joule": 1, "max_torque": 1}
+           "ise": 1, "joule": 1}
 
 
 def test_ports():
@@ -128,10 +128,21 @@ def test_rejects_unknown_controller_parameters(params):
         build_controller(params, 0.4)
 
 
-@pytest.mark.parametrize("inertia", [0.0, -0.4, math.inf, math.nan, "0.4"])
+@pytest.mark.parametrize("inertia", [0.0, -0.4, math.inf, math.nan])
 def test_build_controller_rejects_design_inertia(inertia):
     with pytest.raises(InputError, match="design inertia must be positive"):
         build_controller(LQR, inertia)
+
+
+@pytest.mark.parametrize("inertia", ["0.4", True, None])
+def test_build_controller_rejects_a_non_number(inertia):
+    with pytest.raises(InputError, match="design inertia must be a number"):
+        build_controller(LQR, inertia)
+
+
+def test_build_controller_accepts_numpy_numbers():
+    import numpy as np
+    assert build_controller(LQR, np.float32(0.4)) is not None
 
 
 @pytest.mark.parametrize("name", ["2r", "3R"])
@@ -149,10 +160,14 @@ def test_rejects_unknown_arm(name):
         arm(name)
 
 
-@pytest.mark.parametrize("name", ["pid", "LQR", ""])
+@pytest.mark.parametrize("name", ["pid", "", "lqr2"])
 def test_rejects_unknown_controller_name(name):
     with pytest.raises(InputError, match="unknown controller"):
         arm("2r").controller(name)
+
+
+def test_controller_names_are_case_insensitive_like_arm_names():
+    assert arm("2r").controller("LQR") == arm("2R").controller("lqr")
 
 
 # ----------------------------------------------------- simulate() input errors ---

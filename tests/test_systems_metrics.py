@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Sine
 
 from decoupled.errors import InputError
-from decoupled.systems.metrics import PeakTracker, TrackingMetrics
+from decoupled.systems.metrics import TrackingMetrics, peak_magnitude
 
 SCALES = [dict(), dict(error_scale=1e-4, torque_scale=3.14), dict(error_scale=2.0, torque_scale=452.0)]
 
@@ -18,17 +18,15 @@ def test_ports_and_feedthrough():
     m = TrackingMetrics()
     assert [m.get_input_port(i).get_name() for i in range(2)] == ["tracking_error", "control"]
     assert m.tracking_error_port.size() == 1 and m.control_port.size() == 1
-    assert [m.get_output_port(i).get_name() for i in range(3)] == ["ise", "joule", "max_torque"]
+    assert [m.get_output_port(i).get_name() for i in range(2)] == ["ise", "joule"]
     err, ctl = m.tracking_error_port.get_index(), m.control_port.get_index()
-    ise, joule, mt = (p.get_index() for p in (m.ise_port, m.joule_port, m.max_torque_port))
-    # The integrals are states: no direct feedthrough; the peak includes the present input.
+    ise, joule = m.ise_port.get_index(), m.joule_port.get_index()
+    # The integrals are states: no direct feedthrough (no false algebraic loops).
     for i in (err, ctl):
         assert not m.HasDirectFeedthrough(i, ise)
         assert not m.HasDirectFeedthrough(i, joule)
-    assert m.HasDirectFeedthrough(ctl, mt)
-    assert not m.HasDirectFeedthrough(err, mt)
     assert m.num_continuous_states() == 2
-    assert m.num_discrete_state_groups() == 1
+    assert m.num_discrete_state_groups() == 0
 
 
 @pytest.mark.parametrize("scales", SCALES)
@@ -60,25 +58,40 @@ def test_outputs_from_state(scales):
     assert m.joule_port.Eval(context)[0] == pytest.approx(ts**2 * 1.9, rel=1e-15)
 
 
-def test_max_torque_output_is_max_of_state_and_present():
+def test_max_torque_before_any_step_is_zero():
     m = TrackingMetrics()
     context = m.CreateDefaultContext()
-    m.tracking_error_port.FixValue(context, [0.0])
-    m.control_port.FixValue(context, [-3.0])
-    assert m.max_torque_port.Eval(context)[0] == 3.0      # nothing sampled yet: |τ| now
-    context.SetDiscreteState(0, [5.0])
-    assert m.max_torque_port.Eval(context)[0] == 5.0
-    m.control_port.FixValue(context, [7.5])
-    assert m.max_torque_port.Eval(context)[0] == 7.5
+    assert m.max_torque(context) == 0.0
 
 
-def test_peak_tracker_ports():
-    p = PeakTracker()
-    assert p.control_port.get_name() == "control" and p.control_port.size() == 1
-    assert p.max_torque_port.get_name() == "max_torque"
-    assert p.HasDirectFeedthrough(0, 0)
-    context = p.CreateDefaultContext()
-    assert context.get_discrete_state_vector().CopyToVector()[0] == 0.0
+@pytest.mark.parametrize("k", [3, 40, 77])
+@pytest.mark.parametrize("h", [1e-3, 1e-2])
+def test_peak_magnitude_refines_a_smooth_peak(k, h):
+    # A sin wave sampled every h with its peak between samples: the raw maximum is
+    # second-order low, the parabola third-order close.
+    A, w = 2.5, 7.0
+    t = np.arange(0.0, 1.0, h) + 0.37 * h
+    peak = peak_magnitude(t, A * np.sin(w * t + 0.3 + 0.01 * k))
+    raw = np.max(np.abs(A * np.sin(w * t + 0.3 + 0.01 * k)))
+    assert abs(peak - A) <= (w * h) ** 3 * A
+    assert abs(peak - A) <= abs(raw - A) + 1e-15
+
+
+def test_peak_magnitude_is_not_interpolated_across_a_break():
+    # A kink at t = 0.5 (|τ| peaks there): interpolating across it would overshoot.
+    t = np.linspace(0.0, 1.0, 101)
+    y = 1.0 - np.abs(t - 0.5)
+    assert peak_magnitude(t, y, breaks=[0.5]) == pytest.approx(1.0, abs=1e-15)
+    # With the break one sample later the middle sample is not at it: still no overshoot,
+    # because the break lies inside the bracket.
+    assert peak_magnitude(t, y, breaks=[0.51]) == pytest.approx(1.0, abs=1e-15)
+
+
+def test_peak_magnitude_takes_the_magnitude_and_handles_few_samples():
+    assert peak_magnitude([], []) == 0.0
+    assert peak_magnitude([0.0, 1.0], [-3.0, 2.0]) == 3.0
+    t = np.linspace(0, 1, 11)
+    assert peak_magnitude(t, -np.sin(np.pi * t)) == pytest.approx(1.0, rel=1e-3)
 
 
 def run_metrics(error_source, control_source, t_end, max_step=1e-3, **scales):
@@ -93,7 +106,7 @@ def run_metrics(error_source, control_source, t_end, max_step=1e-3, **scales):
     simulator.get_mutable_integrator().set_maximum_step_size(max_step)
     simulator.AdvanceTo(t_end)
     ctx = m.GetMyContextFromRoot(simulator.get_context())
-    return (m.ise_port.Eval(ctx)[0], m.joule_port.Eval(ctx)[0], m.max_torque_port.Eval(ctx)[0])
+    return (m.ise_port.Eval(ctx)[0], m.joule_port.Eval(ctx)[0], m.max_torque(ctx))
 
 
 def test_constant_signals():
@@ -111,8 +124,8 @@ def test_sinusoids(scales):
                                  **scales)
     assert ise == pytest.approx(B**2 * (T / 2 + math.sin(2 * w * T) / (4 * w)), rel=1e-6)
     assert joule == pytest.approx(A**2 * (T / 2 - math.sin(2 * w * T) / (4 * w)), rel=1e-6)
-    # The peak is sampled at step boundaries (≤ 1 ms apart): within (ωh)²/2 below A.
-    assert A * (1 - (w * 1e-3) ** 2) <= mt <= A * (1 + 1e-12)
+    # The peak is sampled at step boundaries (≤ 1 ms apart) and refined: within (ωh)³.
+    assert abs(mt - A) <= A * (w * 1e-3) ** 3
 
 
 @pytest.mark.parametrize("kwargs, match", [

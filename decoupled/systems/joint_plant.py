@@ -12,6 +12,7 @@ with A = [[0, 1], [0, 0]], B = [[0], [1/I]]; we output the full state
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -22,25 +23,26 @@ from decoupled.systems.friction import StribeckFriction, StribeckParameters
 
 
 def check_inertia(inertia: float, what: str = "inertia") -> float:
-    """Returns ``inertia`` as a float, or raises InputError if it is not > 0."""
-    try:
-        value = float(inertia)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a number, got {inertia!r}") from None
+    """Returns ``inertia`` as a float, or raises InputError if it is not a real > 0."""
+    if isinstance(inertia, bool) or not isinstance(inertia, numbers.Real):
+        raise InputError(f"{what} must be a number, got {inertia!r}")
+    value = float(inertia)
     if not (math.isfinite(value) and value > 0):
         raise InputError(f"{what} must be positive and finite, got {inertia} kg·m²")
     return value
 
 
-def double_integrator(inertia: float) -> LinearSystem:
+def double_integrator(inertia: float, initial_state=(0.0, 0.0)) -> LinearSystem:
     """Eqs. (6)–(8): ẋ = A x + B u, y = x, for a joint of the given inertia (kg·m²).
 
-    Input: u (N·m). Output: [θ (rad), θ̇ (rad/s)].
+    Input: u (N·m). Output: [θ (rad), θ̇ (rad/s)]; default state ``initial_state``.
     """
     inertia = check_inertia(inertia)
     A = np.array([[0.0, 1.0], [0.0, 0.0]])
     B = np.array([[0.0], [1.0 / inertia]])
-    return LinearSystem(A, B, np.eye(2), np.zeros((2, 1)))
+    system = LinearSystem(A, B, np.eye(2), np.zeros((2, 1)))
+    system.configure_default_state(np.asarray(initial_state, dtype=float))
+    return system
 
 
 class JointPlant(Diagram):
@@ -52,6 +54,7 @@ class JointPlant(Diagram):
         state: [θ (rad), θ̇ (rad/s)].
         friction_torque: τf (N·m), present only when friction is modelled.
 
+    The joint starts at rest at ``initial_angle`` (rad).
     With ``friction=None`` the joint is frictionless and the diagram holds the
     double integrator alone (no zero-valued friction block to evaluate).
     ``friction_as_printed=True`` adds τf instead (eq. 29 as printed, which
@@ -60,11 +63,14 @@ class JointPlant(Diagram):
     """
 
     def __init__(self, inertia: float, friction: StribeckParameters | None = None, *,
-                 friction_as_printed: bool = False):
+                 initial_angle: float = 0.0, friction_as_printed: bool = False):
         super().__init__()
         self._inertia = check_inertia(inertia, "plant inertia")
         builder = DiagramBuilder()
-        integrator = builder.AddNamedSystem("double_integrator", double_integrator(self._inertia))
+        if not math.isfinite(initial_angle):
+            raise InputError(f"initial angle must be finite, got {initial_angle}")
+        integrator = builder.AddNamedSystem(
+            "double_integrator", double_integrator(self._inertia, (float(initial_angle), 0.0)))
         if friction is None:
             builder.ExportInput(integrator.get_input_port(), "control")
         else:

@@ -17,6 +17,7 @@ import math
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from decoupled.errors import InputError
+from decoupled.systems.joint_plant import check_inertia
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,8 +53,7 @@ class MracController(LeafSystem):
 
     def __init__(self, parameters: MracParameters, design_inertia: float):
         super().__init__()
-        if not (math.isfinite(design_inertia) and design_inertia > 0):
-            raise InputError(f"MRAC initial inertia estimate must be positive, got {design_inertia} kg·m²")
+        design_inertia = check_inertia(design_inertia, "MRAC initial inertia estimate")
         self._p = parameters
         self.estimated_state_port = self.DeclareVectorInputPort("estimated_state", 2)
         self.desired_state_port = self.DeclareVectorInputPort("desired_state", 2)
