@@ -76,8 +76,8 @@ def test_mrac_gets_the_desired_acceleration():
                      profile=PROFILE)
     for t, acc in ((0.25, PROFILE.acceleration), (0.75, -PROFILE.acceleration)):
         theta_d, omega_d, _ = PROFILE(t)
-        context = loop_context(loop, t, theta_d, omega_d, controller_state=[0.45])
-        # Zero error: u = Î θ̈d exactly.
+        context = loop_context(loop, t, theta_d, omega_d, controller_state=[0.45 / 0.4])
+        # Zero error: u = Î θ̈d exactly (the state is Î/Î(0) = 0.45/0.4).
         assert loop.GetOutputPort("control").Eval(context)[0] == pytest.approx(0.45 * acc,
                                                                                rel=1e-12)
 

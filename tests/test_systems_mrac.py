@@ -12,7 +12,7 @@ PARAMS = MracParameters(gamma=2.0, lam=50.0)
 
 def controller_context(c, inertia_estimate, x, xd, acc):
     context = c.CreateDefaultContext()
-    context.SetContinuousState([inertia_estimate])
+    c.set_inertia_estimate(context, inertia_estimate)
     c.GetInputPort("estimated_state").FixValue(context, x)
     c.GetInputPort("desired_state").FixValue(context, xd)
     c.GetInputPort("desired_acceleration").FixValue(context, [acc])
@@ -38,8 +38,10 @@ def test_ports_state_and_feedthrough():
 def test_estimate_starts_at_the_design_inertia(design_inertia):
     c = MracController(PARAMS, design_inertia)
     context = c.CreateDefaultContext()
-    assert context.get_continuous_state_vector().CopyToVector()[0] == design_inertia
     assert c.GetOutputPort("inertia_estimate").Eval(context)[0] == design_inertia
+    assert c.inertia_estimate(context) == design_inertia
+    # The state is Î/Î(0), O(1) whatever the arm, for the integrator's error control.
+    assert context.get_continuous_state_vector().CopyToVector()[0] == 1.0
 
 
 POINTS = [  # (Î, [θ, θ̇], [θd, θ̇d], θ̈d)
@@ -61,8 +63,10 @@ def test_control_and_update_law(gamma, lam, estimate, x, xd, acc):
     s = e_dot + lam * e
     assert c.GetOutputPort("control").Eval(context)[0] == pytest.approx(estimate * v, rel=1e-13,
                                                                           abs=1e-12)
-    assert c.GetOutputPort("inertia_estimate").Eval(context)[0] == estimate
-    assert c.EvalTimeDerivatives(context).CopyToVector()[0] == pytest.approx(
+    assert c.GetOutputPort("inertia_estimate").Eval(context)[0] == pytest.approx(estimate,
+                                                                                 rel=1e-15)
+    # d(Î/Î0)/dt = −γ v s / Î0.
+    assert 0.4 * c.EvalTimeDerivatives(context).CopyToVector()[0] == pytest.approx(
         -gamma * v * s, rel=1e-13, abs=1e-12)
 
 
@@ -70,7 +74,7 @@ def test_perfect_tracking_is_a_fixed_point():
     # No error: u = Î θ̈d (the ideal torque when Î = I) and the estimate does not move.
     c = MracController(PARAMS, 0.5)
     context = controller_context(c, 0.5, [0.3, 2.0], [0.3, 2.0], 6.0)
-    assert c.GetOutputPort("control").Eval(context)[0] == pytest.approx(3.0)
+    assert c.GetOutputPort("control").Eval(context)[0] == pytest.approx(3.0, rel=1e-15)
     assert c.EvalTimeDerivatives(context).CopyToVector()[0] == 0.0
 
 

@@ -14,7 +14,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from decoupled.errors import InputError
 from decoupled.systems.joint_plant import check_inertia
@@ -48,7 +49,10 @@ class MracController(LeafSystem):
         control: u (N·m); direct feedthrough from all inputs.
         inertia_estimate: Î (kg·m²); depends on the state only.
     Continuous state:
-        Î (kg·m²), initialised to the design inertia.
+        Î / Î(0), the estimate relative to the design inertia it starts from.
+        Drake's error control weighs states in absolute terms; relative to
+        Î(0) the estimate is O(1) for a 0.4 kg·m² joint and a 57.6 kg·m² one
+        alike (use :meth:`inertia_estimate` or the port to read Î itself).
     """
 
     def __init__(self, parameters: MracParameters, design_inertia: float):
@@ -58,7 +62,16 @@ class MracController(LeafSystem):
         self.estimated_state_port = self.DeclareVectorInputPort("estimated_state", 2)
         self.desired_state_port = self.DeclareVectorInputPort("desired_state", 2)
         self.desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", 1)
-        self.DeclareContinuousState(BasicVector([float(design_inertia)]))
+        self._initial_estimate = design_inertia
+        self.DeclareContinuousState(BasicVector([1.0]))
+        # v and s feed both the control and the update law: compute them once
+        # per change of the inputs, not once per use.
+        self._signals_cache = self.DeclareCacheEntry(
+            description="mrac signals (v, s)",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(BasicVector(2)),
+                calc=self._calc_signals),
+            prerequisites_of_calc={self.all_input_ports_ticket()})
         self.control_port = self.DeclareVectorOutputPort("control", 1, self._calc_control)
         self.inertia_estimate_port = self.DeclareVectorOutputPort(
             "inertia_estimate", 1, self._calc_inertia_estimate,
@@ -68,23 +81,43 @@ class MracController(LeafSystem):
     def parameters(self) -> MracParameters:
         return self._p
 
-    def _signals(self, context):
+    @property
+    def initial_estimate(self) -> float:
+        """Î(0) (kg·m²), the design inertia."""
+        return self._initial_estimate
+
+    def inertia_estimate(self, context) -> float:
+        """Î (kg·m²) in ``context``."""
+        return self._initial_estimate * context.get_continuous_state_vector().GetAtIndex(0)
+
+    def set_inertia_estimate(self, context, inertia: float):
+        """Sets Î (kg·m²) in ``context``."""
+        context.get_mutable_continuous_state_vector().SetAtIndex(
+            0, inertia / self._initial_estimate)
+
+    def _calc_signals(self, context, value):
         """(v, s) of eqs. (32)–(33)."""
-        x = self.estimated_state_port.Eval(context)
-        xd = self.desired_state_port.Eval(context)
-        acc = self.desired_acceleration_port.Eval(context)[0]
+        x = self.estimated_state_port.EvalBasicVector(context)
+        xd = self.desired_state_port.EvalBasicVector(context)
+        acc = self.desired_acceleration_port.EvalBasicVector(context).GetAtIndex(0)
         lam = self._p.lam
-        e = x[0] - xd[0]
-        e_dot = x[1] - xd[1]
-        return acc - 2.0 * lam * e_dot - lam * lam * e, e_dot + lam * e
+        e = x.GetAtIndex(0) - xd.GetAtIndex(0)
+        e_dot = x.GetAtIndex(1) - xd.GetAtIndex(1)
+        signals = value.get_mutable_value()
+        signals.SetAtIndex(0, acc - 2.0 * lam * e_dot - lam * lam * e)
+        signals.SetAtIndex(1, e_dot + lam * e)
+
+    def _signals(self, context):
+        signals = self._signals_cache.Eval(context)
+        return signals.GetAtIndex(0), signals.GetAtIndex(1)
 
     def _calc_control(self, context, output):
         v, _ = self._signals(context)
-        output.SetAtIndex(0, context.get_continuous_state_vector().GetAtIndex(0) * v)
+        output.SetAtIndex(0, self.inertia_estimate(context) * v)
 
     def _calc_inertia_estimate(self, context, output):
-        output.SetAtIndex(0, context.get_continuous_state_vector().GetAtIndex(0))
+        output.SetAtIndex(0, self.inertia_estimate(context))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         v, s = self._signals(context)
-        derivatives.get_mutable_vector().SetAtIndex(0, -self._p.gamma * v * s)
+        derivatives.get_mutable_vector().SetAtIndex(0, -self._p.gamma * v * s / self._initial_estimate)
