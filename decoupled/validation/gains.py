@@ -52,6 +52,8 @@ def redesign(parameters: ControllerParameters, *, reference_inertia: float,
     inertia = check_inertia(inertia, "actuator inertia")
     ratio = inertia / reference_inertia
     name = controller_name(parameters)
+    if math.isclose(ratio, 1.0, rel_tol=1e-9):
+        return parameters  # the paper's own inertia (up to rounding in the check)
     if name == "lead":
         if parameters.rule == "textbook":
             return parameters

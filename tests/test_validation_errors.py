@@ -1,0 +1,179 @@
+"""Bad input to the validation API: a clear InputError/ModelError naming the problem."""
+
+import math
+
+import numpy as np
+import pytest
+
+from decoupled.errors import InputError, ModelError, SimulationError
+from decoupled.models import load_model
+from decoupled.scenarios import arm
+from decoupled.systems.lqr import LqrWeights
+from decoupled.validation import (build_decoupled_loop, compare_designs, redesign,
+                                  simulate_arm, validate)
+from decoupled.validation.compare import relative_difference
+from decoupled.validation.gains import actuator_controllers
+from decoupled.validation.timing import evaluation_time
+
+
+def test_a_coupled_model_is_refused_by_the_per_joint_design():
+    with pytest.raises(ModelError, match=r"model '2r_coupled' is not dynamically decoupled "
+                                         r"\(off diagonal .* kg·m² > tolerance.*gravity "
+                                         r"torque .* N·m.*allow_coupled=True"):
+        build_decoupled_loop("2r_coupled", "lqr", arm="2r")
+
+
+def test_a_coupled_model_is_built_when_asked_for_at_its_nominal_inertias():
+    loop = build_decoupled_loop("2r_coupled", "lqr", arm="2r", allow_coupled=True)
+    assert not loop.design.report.decoupled
+    assert loop.design.inertias == pytest.approx(loop.design.report.actuator_inertias)
+
+
+def test_a_coupled_model_given_as_the_redesign_is_refused():
+    with pytest.raises(ModelError, match="'kr16_original' was given as the redesigned arm"):
+        compare_designs(decoupled="kr16_original", coupled="kr16_original", arm="3r")
+
+
+def test_unknown_robot():
+    with pytest.raises(InputError, match=r"unknown robot 'puma'; choose one of 2r, kr16"):
+        validate(robot="puma")
+
+
+def test_unknown_controller():
+    with pytest.raises(InputError, match=r"unknown controller 'pid'"):
+        validate(robot="2r", controller="pid")
+    with pytest.raises(InputError, match=r"unknown controller 'pid'"):
+        build_decoupled_loop("2r_decoupled", "pid", arm="2r")
+
+
+def test_a_controller_name_needs_the_arm_whose_gains_to_use():
+    with pytest.raises(InputError, match=r"give arm='2r' or '3r'"):
+        build_decoupled_loop("2r_decoupled", "lqr")
+
+
+def test_given_parameters_need_no_arm():
+    weights = LqrWeights(q_position=1e4, q_velocity=1e2, r=1.0)
+    loop = build_decoupled_loop("2r_decoupled", weights)
+    assert loop.design.parameters == (weights, weights)
+    with pytest.raises(InputError, match="3 controllers for 2 actuators"):
+        build_decoupled_loop("2r_decoupled", [weights] * 3)
+
+
+def test_a_target_outside_the_joint_limits_names_the_joint():
+    with pytest.raises(InputError, match=r"target outside the joint limits: joint 'joint_2' "
+                                         r"would be at 171\.89 deg, its limits are "
+                                         r"\[-120\.00, 120\.00\] deg"):
+        build_decoupled_loop("2r_decoupled", "lqr", arm="2r", targets=[0.0, 3.0])
+
+
+def test_a_target_outside_the_limits_through_the_actuator_map():
+    # φ2 = 90°, φ3 = −90° puts joint 3 at q3 = φ3 − φ2 = −180° (limit −130°).
+    with pytest.raises(InputError, match=r"joint 'joint_3' would be at -180\.00 deg.*"
+                                         r"q = T⁻¹φ = \(0\.00, 90\.00, -180\.00\) deg"):
+        build_decoupled_loop("kr16_decoupled", "lqr", arm="3r",
+                             targets=[0.0, math.pi / 2, -math.pi / 2])
+
+
+def test_an_initial_position_outside_the_limits():
+    with pytest.raises(InputError, match=r"initial position outside the joint limits: "
+                                         r"joint 'joint_1'"):
+        build_decoupled_loop("2r_decoupled", "lqr", arm="2r", initial=[3.1, 0.0])
+
+
+@pytest.mark.parametrize("duration", [0.0, -1.0, math.inf, math.nan])
+def test_a_non_positive_duration(duration):
+    with pytest.raises(InputError, match="duration must be positive"):
+        build_decoupled_loop("2r_decoupled", "lqr", arm="2r", duration=duration)
+
+
+def test_the_wrong_number_of_targets():
+    with pytest.raises(InputError, match=r"targets: got 3 values for 2 actuators"):
+        build_decoupled_loop("2r_decoupled", "lqr", arm="2r", targets=[0.1, 0.2, 0.3])
+
+
+def test_a_non_positive_horizon():
+    loop = build_decoupled_loop("2r_decoupled", "lqr", arm="2r")
+    with pytest.raises(InputError, match="horizon must be positive"):
+        simulate_arm(loop=loop, horizon=0.0)
+
+
+@pytest.mark.parametrize("scale", [-1.0, math.nan])
+def test_a_bad_friction_scale(scale):
+    with pytest.raises(InputError, match="friction scale must be finite and non-negative"):
+        validate(robot="2r", friction_scale=scale)
+
+
+def test_a_plant_cannot_close_two_loops():
+    model = load_model("2r_decoupled")
+    build_decoupled_loop(model, "lqr", arm="2r")
+    with pytest.raises(InputError, match="already part of another closed loop; load the "
+                                         "model again"):
+        build_decoupled_loop(model, "lqr", arm="2r")
+
+
+TWO_LINKS_ONE_MOTOR = """<?xml version="1.0"?>
+<robot name="two_links_one_motor">
+  <link name="world"/>
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="world"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-2" upper="2" effort="5" velocity="3"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="5" velocity="3"/></joint>
+  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
+    <joint name="j1"/><actuator name="m1"/></transmission>
+</robot>
+"""
+
+
+def test_an_unactuated_degree_of_freedom_is_a_model_error(tmp_path):
+    path = tmp_path / "underactuated.urdf"
+    path.write_text(TWO_LINKS_ONE_MOTOR)
+    with pytest.raises(ModelError, match=r"joint 'j2' \(revolute\) has no actuator"):
+        build_decoupled_loop(path, "lqr", arm="2r", allow_coupled=True)
+
+
+def test_a_run_that_needs_too_many_steps_is_abandoned():
+    loop = build_decoupled_loop("2r_decoupled", "lead", arm="2r")
+    with pytest.raises(SimulationError, match=r"gave up after 100 integrator steps"):
+        simulate_arm(loop=loop, max_steps=100)
+
+
+def test_redesign_rules():
+    paper = arm("3r")
+    double = 2 * paper.design_inertia
+    lead = redesign(paper.lead, reference_inertia=paper.design_inertia, inertia=double)
+    assert lead.gain == pytest.approx(2 * paper.lead.gain)
+    assert (lead.phase_lead_deg, lead.crossover) == (paper.lead.phase_lead_deg,
+                                                     paper.lead.crossover)
+    assert redesign(paper.lqr, reference_inertia=57.6, inertia=double) == paper.lqr
+    mrac = redesign(paper.mrac, reference_inertia=57.6, inertia=double)
+    assert (mrac.gamma, mrac.lam) == (pytest.approx(400.0), paper.mrac.lam)
+    twisting = redesign(paper.twisting, reference_inertia=57.6, inertia=double)
+    assert (twisting.mu, twisting.nu, twisting.epsilon) == (
+        pytest.approx(280000.0), pytest.approx(460000.0), 0.8)
+    assert actuator_controllers(paper, "lqr", [57.6, 1.0]) == (paper.lqr, paper.lqr)
+    with pytest.raises(InputError, match="actuator inertia must be positive"):
+        redesign(paper.lqr, reference_inertia=57.6, inertia=0.0)
+
+
+def test_relative_differences_have_a_floor():
+    assert relative_difference(1.01, 1.0, 1e-12) == pytest.approx(0.01)
+    assert relative_difference(2e-15, 1e-15, 1e-10) == pytest.approx(1e-5)
+    assert relative_difference(0.0, 0.0, 0.0) == 0.0
+
+
+def test_evaluation_time_is_measured():
+    from decoupled.controllers import build_controller
+
+    controller = build_controller(arm("2r").lqr, 0.4)
+    t = evaluation_time(controller, output="control",
+                        inputs={"estimated_state": [0.1, 0.0], "desired_state": [0.0, 0.0]},
+                        vary="estimated_state", perturbation=np.full(2, 1e-3), samples=50,
+                        repeats=2)
+    assert 0 < t.overhead < t.median < 1e-3 and t.net == t.median - t.overhead
+    with pytest.raises(InputError, match="samples >= 1"):
+        evaluation_time(controller, output="control", inputs={}, vary="estimated_state",
+                        perturbation=np.zeros(2), samples=0)
