@@ -30,7 +30,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     from decoupled.errors import InputError
     from decoupled.fileio import write_text
-    from decoupled.reproduction.report import build_report, build_tables, to_json
+    from decoupled.reproduction.report import (build_report, build_tables, outside_tolerance,
+                                               to_json)
     from decoupled.reproduction.runner import default_workers, plan, run_all
 
     start = time.perf_counter()
@@ -63,21 +64,13 @@ def run(args) -> int:
     write_text(out / "tables.json", to_json(document))
     write_text(out / "report.md", report)
 
-    failing = [(table, row) for table, entry in document.items() if table != "_about"
-               for row in entry["rows"] if row.get("within_tolerance") is False]
-    total = sum(1 for table, entry in document.items() if table not in ("_about",
-                "twisting_torque_deviation") for _ in entry["rows"])
+    failing = outside_tolerance(document)
+    total = sum(len(entry["rows"]) for table, entry in document.items()
+                if table not in ("_about", "twisting_torque_deviation"))
     say(f"wrote {out / 'tables.json'}, {out / 'report.md'}, {len(figures)} figures, "
         f"{len(diagrams)} diagram files")
     say(f"{total - len(failing)} of {total} rows within tolerance; "
         f"total wall time {time.perf_counter() - start:.1f} s")
-    if failing:
-        for table, row in failing:
-            ident = ", ".join(f"{k} {row[k]}" for k in ("phase_lead_deg", "robot", "controller")
-                              if k in row)
-            print(f"outside tolerance: {table} [{ident}]: " + ", ".join(
-                f"{m} {100 * row['relative_difference'][m]:+.2f} % (tolerance "
-                f"{100 * row['tolerance'][m]:g} %)" for m in row["outside_tolerance"]),
-                file=sys.stderr)
-        return 1
-    return 0
+    for line in failing:
+        print(f"outside tolerance: {line}", file=sys.stderr)
+    return 1 if failing else 0

@@ -7,9 +7,9 @@ defining either. We define them explicitly:
   τ_ideal = I·θ̈d (optionally plus the friction at the desired velocity,
   τf(θ̇d), i.e. what a perfect controller would have to supply);
 * in each half of the motion, [0, tf/2) and [tf/2, tf), the rise ends at the
-  first instant after the switch at which |τ − τ_ideal| stops decreasing: the
-  torque has reached the ideal level (the usual rise time, to the first
-  crossing) or come as close to it as it will; "after the rise time" is from
+  first instant after the switch at which the torque reaches the ideal level
+  (the usual rise time, to the first crossing) or |τ − τ_ideal| stops
+  decreasing (it came as close as it will); "after the rise time" is from
   there to the end of that half, so an overshoot counts.
 
 The value is the maximum of |τ − τ_ideal| over those windows, sampled at
@@ -56,11 +56,14 @@ def torque_deviation(trace, profile, inertia: float, friction=None) -> TorqueDev
         inside = np.nonzero((t >= start) & (t < end))[0]
         if len(inside) < 2:
             continue
-        gap = np.abs(difference[inside])
-        stopped = np.nonzero(gap[1:] >= gap[:-1])[0]
-        if len(stopped) == 0:
+        d = difference[inside]
+        gap = np.abs(d)
+        # Reached: τ − τ_ideal changed sign; or |τ − τ_ideal| stopped decreasing.
+        ends = np.nonzero((np.sign(d[1:]) != np.sign(d[0])) | (gap[1:] >= gap[:-1]))[0]
+        if len(ends) == 0:
             continue
-        first = inside[stopped[0]]
+        first = inside[ends[0] + 1] if np.sign(d[ends[0] + 1]) != np.sign(d[0]) \
+            else inside[ends[0]]
         rises.append(float(t[first] - start))
         windows.append((float(t[first]), float(end)))
         after = inside[inside >= first]

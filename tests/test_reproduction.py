@@ -1,0 +1,159 @@
+"""decoupled reproduce: rows, the deviation definition, the report, and the command."""
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from decoupled import paper
+from decoupled.cli import main
+from decoupled.reproduction import experiment, rows
+from decoupled.reproduction.deviation import torque_deviation
+from decoupled.reproduction.report import outside_tolerance
+from decoupled.simulation import Trace
+from decoupled.systems.bang_bang import BangBangProfile
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_rows_follow_the_papers_tables():
+    printed = paper.tables()
+    for table, our_rows in rows.table_rows().items():
+        assert [r.printed for r in our_rows] == [
+            {m: p[m] for m in rows.METRICS} for p in printed[table]["rows"]]
+        for r, p in zip(our_rows, printed[table]["rows"]):
+            assert all(p[k] == v for k, v in r.fields.items())
+    assert len(rows.all_rows()) == 29
+
+
+def test_section4_rows_use_the_true_and_design_inertias():
+    table5 = rows.table_rows()["table5_friction"]
+    by = {(r.robot, r.controller): r for r in table5}
+    assert by[("2r", "mrac")].plant_inertia == 0.5 and by[("2r", "mrac")].design_inertia == 0.4
+    assert by[("3r", "lqr")].plant_inertia == 72.0 and by[("3r", "lqr")].friction_scale == 30.0
+    assert by[("3r", "twisting")].tolerance == rows.TWISTING_TOLERANCE
+
+
+def _trace(t, control, profile):
+    theta, theta_dot, _ = profile.sample(t)
+    return Trace(time=t, theta=theta, theta_dot=theta_dot, theta_desired=theta,
+                 theta_dot_desired=theta_dot, control=control)
+
+
+def test_torque_deviation_on_a_known_signal():
+    # Ideal ±I·a; the torque rises linearly over 2 ms after each switch, overshoots by
+    # 0.05 N·m and settles to ideal + 0.02 N·m. After the rise: max deviation 0.05.
+    profile, inertia = BangBangProfile(0.0, 1.0, 1.0), 0.5
+    ideal_level = inertia * profile.acceleration
+    t = np.linspace(0.0, 1.0, 20001)
+    ideal = inertia * profile.sample(t)[2]
+    control = np.empty_like(t)
+    for start, sign in ((0.0, 1.0), (0.5, -1.0)):
+        local = t - start
+        inside = (t >= start) & (t < start + 0.5)
+        before = ideal_level if start else 0.0   # the settled torque before the switch
+        target = sign * ideal_level
+        rise = np.clip(local / 2e-3, 0, 1)
+        bump = 0.05 * np.exp(-np.maximum(local - 2e-3, 0) / 5e-3) * (local >= 2e-3)
+        control[inside] = (before + (target - before) * rise
+                           + np.sign(target) * (bump + 0.02 * (local >= 2e-3)))[inside]
+    control[-1] = control[-2]
+    d = torque_deviation(_trace(t, control, profile), profile, inertia)
+    assert d.value == pytest.approx(0.07, rel=1e-3)
+    assert d.at_time == pytest.approx(2e-3, abs=1e-4)
+    assert [r for r in d.rise_times] == pytest.approx([2e-3, 2e-3], abs=1e-4)
+    np.testing.assert_allclose(d.difference, control - ideal)
+
+
+def test_outside_tolerance_names_rows_and_metrics():
+    document = {"_about": "", "table4_uncertainty": {"rows": [
+        {"robot": "2R", "controller": "lqr", "within_tolerance": True},
+        {"robot": "3R", "controller": "mrac", "within_tolerance": False,
+         "outside_tolerance": ["ise"], "relative_difference": {"ise": 0.05},
+         "tolerance": {"ise": 0.01}}]}}
+    assert outside_tolerance(document) == [
+        "table4_uncertainty [robot 3R, controller mrac]: ise +5.00 % (tolerance 1 %)"]
+
+
+def test_an_experiment_exits_1_when_a_row_is_outside_tolerance(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(rows, "MRAC_TOLERANCE", {"ise": 1e-12, "joule": 1e-12, "max_torque": 1})
+    monkeypatch.setitem(rows.TOLERANCES, "mrac", rows.MRAC_TOLERANCE)
+    status = experiment.main(name="t4", description="", tables=("table4_uncertainty",),
+                             argv=["--out", str(tmp_path), "--jobs", "1"])
+    assert status == 1
+    assert "**no: ise, joule**" in capsys.readouterr().out
+
+
+def test_experiment_script_runs_on_its_own(tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / "experiments" / "table4_uncertainty.py"),
+                           "--out", str(tmp_path), "--jobs", "2"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "Table IV" in done.stdout and "| 3R | mrac |" in done.stdout
+    assert len(list((tmp_path / "figures").glob("fig1[6-9]_*.png"))) == 4
+
+
+def test_out_must_be_a_folder(tmp_path, capsys):
+    target = tmp_path / "file"
+    target.write_text("")
+    assert main(["reproduce", "--out", str(target)]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("results")
+    status = main(["reproduce", "--out", str(out), "--quiet"])
+    return status, out
+
+
+def test_reproduce_writes_everything_and_passes(reproduced):
+    status, out = reproduced
+    assert status == 0
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    numbers = sorted({int(name[3:5]) for name in figures})
+    assert numbers == list(range(5, 26))
+    assert all((out / "figures" / f).stat().st_size > 10_000 for f in figures)
+    for controller in ("lead", "lqr", "mrac", "twisting"):
+        assert (out / "diagrams" / f"{controller}_loop.dot").read_text().startswith("digraph")
+        if shutil.which("dot"):
+            assert (out / "diagrams" / f"{controller}_loop.svg").exists()
+    assert not [p for p in out.rglob(".*")], "temporary files left behind"
+
+
+def test_tables_json_mirrors_the_papers_file(reproduced):
+    _, out = reproduced
+    ours = json.loads((out / "tables.json").read_text())
+    printed = paper.tables()
+    assert [k for k in ours if k != "_about"] == list(printed)
+    for table, entry in printed.items():
+        assert len(ours[table]["rows"]) == len(entry["rows"])
+        for mine, theirs in zip(ours[table]["rows"], entry["rows"]):
+            for key, value in theirs.items():
+                if key in ("ise", "joule", "max_torque", "value"):
+                    assert mine["paper"][key] == value
+                else:
+                    assert mine[key] == value
+            if table != "twisting_torque_deviation":
+                assert mine["ise_paper"] == pytest.approx(mine["ise"] / mine["paper_step"])
+                diff = mine["relative_difference"]["joule"]
+                assert diff == pytest.approx(mine["joule"] / theirs["joule"] - 1)
+                assert mine["within_tolerance"] is True
+    assert math.isclose(ours["table4_uncertainty"]["rows"][0]["paper_step"], 1e-4)
+
+
+def test_report_has_every_table_the_findings_and_the_figures(reproduced):
+    _, out = reproduced
+    text = (out / "report.md").read_text()
+    assert "**29 of 29 rows within tolerance**" in text
+    for heading in ("Table II", "Table III", "Section 3.3", "Table IV", "Table V",
+                    "Section 4.2", "Findings"):
+        assert f"## {heading}" in text
+    for figure in (out / "figures").iterdir():
+        assert f"(figures/{figure.name})" in text
+    assert "ISE 0.00034135" in text or "printed +τf" in text
