@@ -30,7 +30,6 @@ from pathlib import Path
 
 from decoupled.errors import DecoupledError
 from decoupled.validation import validate
-from decoupled.validation.compare import METRICS
 from decoupled.validation.gains import CONTROLLERS
 from decoupled.validation.plot import plot_validation
 
@@ -74,6 +73,10 @@ def markdown(validations) -> str:
               "ISE / redesigned | Joule / redesigned | vs own prediction: ISE | Joule |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     for v in validations:
+        if v.coupled.failure:
+            lines.append(f"| {v.robot} | {v.controller} | all | run failed (see warnings) "
+                         "| | | | | | |")
+            continue
         for c, d, diff in zip(v.coupled.joints, v.decoupled.joints, v.differences("coupled")):
             lines.append(
                 f"| {v.robot} | {v.controller} | {c.joint} | {c.ise:.4g} | {c.joule:.4g} | "
@@ -102,6 +105,11 @@ def markdown(validations) -> str:
                   "|---|---|---|---|---|---|---|---|"]
         for v in cts:
             ct = v.computed_torque
+            if ct.run.failure:
+                lines.append(f"| {v.robot} | {v.controller} | run failed (see warnings) | | "
+                             f"{ct.evaluation.net * 1e6:.2f} | "
+                             f"{ct.per_joint_evaluation.net * 1e6:.2f} | | |")
+                continue
             lines.append(
                 f"| {v.robot} | {v.controller} | "
                 f"{', '.join(f'{j.ise:.2g}' for j in ct.run.joints)} | "
@@ -113,7 +121,12 @@ def markdown(validations) -> str:
                   "change of the estimated state, minus the time of that change alone."]
     warnings = [(v, w) for v in validations for w in
                 [f"original: {x}" for x in v.coupled.warnings]
-                + [f"redesigned: {x}" for x in v.decoupled.warnings]]
+                + [f"redesigned: {x}" for x in v.decoupled.warnings]
+                + ([f"original: the run failed: {v.coupled.failure}"]
+                   if v.coupled.failure else [])
+                + ([f"computed torque: the run failed: {v.computed_torque.run.failure}"]
+                   if v.computed_torque is not None and v.computed_torque.run.failure
+                   else [])]
     if warnings:
         lines += ["", "## Warnings", ""]
         lines += [f"- {v.robot}/{v.controller}: {w}" for v, w in warnings]

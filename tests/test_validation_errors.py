@@ -177,3 +177,30 @@ def test_evaluation_time_is_measured():
     with pytest.raises(InputError, match="samples >= 1"):
         evaluation_time(controller, output="control", inputs={}, vary="estimated_state",
                         perturbation=np.zeros(2), samples=0)
+
+
+def test_a_failing_original_arm_is_recorded_not_raised(monkeypatch, tmp_path):
+    import decoupled.validation.compare as compare
+
+    real = compare.simulate_arm
+
+    def fail_on_the_original(*, loop, **kwargs):
+        if loop.model.name == "2r_coupled":
+            raise SimulationError("2r_coupled: the loop diverged (simulated)")
+        return real(loop=loop, **kwargs)
+
+    monkeypatch.setattr(compare, "simulate_arm", fail_on_the_original)
+    v = validate(robot="2r", controller="lqr", timing_samples=20)
+    assert v.matches_prediction
+    assert v.coupled.failure == "2r_coupled: the loop diverged (simulated)"
+    assert v.computed_torque.run.failure is not None
+    document = v.to_dict()
+    assert document["failures"]["coupled"] == v.coupled.failure
+    assert [row["ise"] for row in document["coupled"]] == [None, None]
+    import json
+    json.dumps(document, allow_nan=False)
+    from decoupled.commands.validate import summary
+    text = summary(v)
+    assert "(run failed)" in text and "original: the run failed: 2r_coupled" in text
+    from decoupled.validation.plot import plot_validation
+    assert plot_validation(v, tmp_path / "failed.png").stat().st_size > 0

@@ -91,8 +91,8 @@ def test_a_vertical_joint_is_the_double_integrator(turntable, controller, fricti
 
 
 def test_two_decoupled_joints_each_match_their_double_integrator():
-    loop = build_decoupled_loop("2r_decoupled", "lqr", arm="2r", targets=[0.5, -0.3],
-                                duration=0.8)
+    loop = build_decoupled_loop("2r_decoupled", "lqr", arm="2r", initial=[0.2, -0.1],
+                                targets=[0.5, -0.3], duration=0.8)
     run = simulate_arm(loop=loop)
     for joint, params, inertia, profile in zip(run.joints, loop.design.parameters,
                                                loop.design.inertias, loop.reference.profiles):

@@ -159,22 +159,37 @@ def summary(validation) -> str:
                   f"  {v.controller} on all {len(v.decoupled.joints)} actuators: "
                   f"{p.net * 1e6:.2f} µs (median {p.median * 1e6:.2f} µs incl. "
                   f"{p.overhead * 1e6:.2f} µs)",
-                  f"  simulation: computed torque {ct.run.wall_time:.3f} s "
-                  f"({ct.run.steps} steps); {v.controller} on the redesigned arm "
-                  f"{v.decoupled.wall_time:.3f} s ({v.decoupled.steps} steps); original arm "
-                  f"{v.coupled.wall_time:.3f} s ({v.coupled.steps} steps)"]
+                  f"  simulation: computed torque {_cost(ct.run)}; {v.controller} on the "
+                  f"redesigned arm {_cost(v.decoupled)}; on the original arm "
+                  f"{_cost(v.coupled)}"]
     warnings = [f"redesigned: {w}" for w in v.decoupled.warnings]
     warnings += [f"original: {w}" for w in v.coupled.warnings]
+    if v.coupled.failure:
+        warnings.append(f"original: the run failed: {v.coupled.failure}")
     if ct is not None:
         warnings += [f"computed torque: {w}" for w in ct.run.warnings]
+        if ct.run.failure:
+            warnings.append(f"computed torque: the run failed: {ct.run.failure}")
     if warnings:
         lines += ["", "warnings:"] + [f"  {w}" for w in warnings]
     return "\n".join(lines)
 
 
+def _cost(run) -> str:
+    if run.failure:
+        return "failed (see warnings)"
+    return f"{run.wall_time:.3f} s ({run.steps} steps)"
+
+
 def _row(label: str, result) -> str:
-    return f"  {label:<38}" + "".join(f"{getattr(result, m):>22.5g}" for m in METRICS)
+    return f"  {label:<38}" + "".join(_number(getattr(result, m), ">22.5g") for m in METRICS)
 
 
 def _difference_row(label: str, row: dict) -> str:
-    return f"    {label:<36}" + "".join(f"{row[m]:>+22.2e}" for m in METRICS)
+    return f"    {label:<36}" + "".join(_number(row[m], ">+22.2e") for m in METRICS)
+
+
+def _number(value: float, spec: str) -> str:
+    if math.isnan(value):
+        return f"{'(run failed)':>22}"
+    return format(value, spec)

@@ -9,7 +9,6 @@ Every block between the one-joint systems is a C++ primitive
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Sequence
 
 import numpy as np
@@ -74,13 +73,6 @@ class ReferenceBank(Diagram):
         return self._profiles
 
 
-# TrackingMetrics is being reworked in parallel (issue 3): its max |τ| moved
-# from an output port to a method over logged steps that takes the switching
-# instants. Both forms are accepted until that settles.
-_METRICS_TAKE_SWITCH_TIMES = "switch_times" in inspect.signature(
-    TrackingMetrics.__init__).parameters
-
-
 class MetricsBank(Diagram):
     """One :class:`~decoupled.systems.metrics.TrackingMetrics` per actuator.
 
@@ -109,9 +101,8 @@ class MetricsBank(Diagram):
                    for name in ("ise", "joule")}
         self._metrics = []
         for i, scale in enumerate(torque_scales):
-            options = {"switch_times": tuple(switch_times)} if _METRICS_TAKE_SWITCH_TIMES else {}
-            metrics = builder.AddNamedSystem(
-                f"metrics_{i}", TrackingMetrics(torque_scale=float(scale), **options))
+            metrics = builder.AddNamedSystem(f"metrics_{i}", TrackingMetrics(
+                torque_scale=float(scale), switch_times=tuple(switch_times)))
             self._metrics.append(metrics)
             builder.Connect(errors.get_output_port(i), metrics.tracking_error_port)
             builder.Connect(controls.get_output_port(i), metrics.control_port)
@@ -129,14 +120,8 @@ class MetricsBank(Diagram):
 
     def max_torque(self, context) -> np.ndarray:
         """max |τ| (N·m) per actuator so far, in this bank's ``context``."""
-        peaks = []
-        for metrics in self._metrics:
-            sub = self.GetSubsystemContext(metrics, context)
-            if metrics.HasOutputPort("max_torque"):
-                peaks.append(metrics.GetOutputPort("max_torque").Eval(sub)[0])
-            else:
-                peaks.append(metrics.max_torque(sub))
-        return np.array(peaks, dtype=float)
+        return np.array([m.max_torque(self.GetSubsystemContext(m, context))
+                         for m in self._metrics], dtype=float)
 
 
 class FrictionBank(Diagram):

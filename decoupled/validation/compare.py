@@ -40,7 +40,7 @@ from pydrake.systems.controllers import InverseDynamicsController
 
 from decoupled.controllers import build_controller
 from decoupled.decoupling import check_decoupling
-from decoupled.errors import InputError, ModelError
+from decoupled.errors import InputError, ModelError, SimulationError
 from decoupled.models.loading import load_model
 from decoupled.simulation import SimulationResult, default_simulator_config, simulate
 from decoupled.systems.friction import StribeckParameters
@@ -50,7 +50,7 @@ from decoupled.validation.design import ArmDesign, design_controllers, resolve_a
 from decoupled.validation.dynamics import reference_torques
 from decoupled.validation.gains import CONTROLLERS
 from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_reference
-from decoupled.validation.run import DEFAULT_MAX_STEPS, ArmResult, simulate_arm
+from decoupled.validation.run import DEFAULT_MAX_STEPS, ArmResult, json_number, simulate_arm
 from decoupled.validation.timing import (DEFAULT_SAMPLES, EvaluationTime, evaluation_time,
                                          per_joint_evaluation_time)
 from decoupled.validation.wiring import coordinate_matrices
@@ -115,6 +115,7 @@ class ComputedTorqueResult:
             "per_joint_evaluation_us": self.per_joint_evaluation.to_dict(),
             "evaluation_ratio": self.evaluation.net / self.per_joint_evaluation.net
             if self.per_joint_evaluation.net > 0 else None,
+            "failure": self.run.failure,
             "simulation": {"computed_torque": _run_cost(self.run),
                            "per_joint_on_redesigned_arm": _run_cost(per_joint_run)},
             "warnings": list(self.run.warnings),
@@ -122,8 +123,8 @@ class ComputedTorqueResult:
 
 
 def _run_cost(run: ArmResult) -> dict:
-    return {"wall_time": run.wall_time, "steps": run.steps,
-            "derivative_evaluations": run.derivative_evaluations}
+    return {"wall_time": json_number(run.wall_time), "steps": run.steps,
+            "derivative_evaluations": run.derivative_evaluations, "failure": run.failure}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -163,6 +164,9 @@ class Validation:
             rows.append(row)
         return rows
 
+    def _json_differences(self, which: str) -> list[dict]:
+        return [{k: json_number(v) for k, v in row.items()} for row in self.differences(which)]
+
     @property
     def largest_difference(self) -> float:
         """max |difference| of the decoupled arm from its prediction."""
@@ -182,7 +186,8 @@ class Validation:
         for i, (a, b) in enumerate(zip(self.coupled.joints, self.decoupled.joints)):
             coupled_vs_decoupled.append(
                 {"joint": a.joint, "decoupled_joint": b.joint,
-                 **{m: relative_difference(getattr(a, m), getattr(b, m), self.floors[m][i])
+                 **{m: json_number(relative_difference(getattr(a, m), getattr(b, m),
+                                                       self.floors[m][i]))
                     for m in METRICS}})
         out = {
             "robot": self.robot,
@@ -193,11 +198,14 @@ class Validation:
             "coupled_prediction": predictions(self.coupled_prediction,
                                               self.coupled_reference.names),
             "relative_differences": {
-                "decoupled_vs_prediction": self.differences("decoupled"),
-                "coupled_vs_its_prediction": self.differences("coupled"),
+                "decoupled_vs_prediction": self._json_differences("decoupled"),
+                "coupled_vs_its_prediction": self._json_differences("coupled"),
                 "coupled_vs_decoupled": coupled_vs_decoupled,
             },
             "matches_prediction": self.matches_prediction,
+            "failures": {"coupled": self.coupled.failure,
+                         "computed_torque": (self.computed_torque.run.failure
+                                             if self.computed_torque is not None else None)},
             "largest_difference": self.largest_difference,
             "tolerance": self.tolerance,
             "difference_floors": {"decoupled": self.floors, "coupled": self.coupled_floors},
@@ -221,7 +229,10 @@ class Validation:
 
 
 def relative_difference(value: float, reference: float, floor: float) -> float:
-    """(value − reference) / max(|reference|, floor); 0 if both are 0."""
+    """(value − reference) / max(|reference|, floor); 0 if both are 0, NaN if
+    either is NaN (a failed run)."""
+    if math.isnan(value) or math.isnan(reference):
+        return math.nan
     scale = max(abs(reference), floor)
     if scale == 0.0:
         return 0.0 if value == reference else math.inf
@@ -281,7 +292,10 @@ def _computed_torque(coupled_path, arm, reference: ArmReference, inertias, frict
     loop = ComputedTorqueLoop(load_model(coupled_path), control_model, reference, kp=kp,
                               kd=kd, friction=friction, torque_scales=scales,
                               enforce_effort_limits=enforce_effort_limits)
-    run = simulate_arm(loop=loop, horizon=horizon, config=config, max_steps=max_steps)
+    try:
+        run = simulate_arm(loop=loop, horizon=horizon, config=config, max_steps=max_steps)
+    except SimulationError as e:
+        run = ArmResult.failed(loop.model.name, reference.names, str(e), loop.description())
 
     timing_model = load_model(coupled_path)
     n = timing_model.plant.num_velocities()
@@ -359,7 +373,9 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
         InputError / ModelError: unknown controller, bad targets or duration,
             a model that cannot be loaded or closed in a loop, or a
             ``decoupled`` model that fails the decoupling check.
-        SimulationError: if a run fails or diverges.
+        SimulationError: if the redesigned arm's run fails or diverges. A
+            failure of the original arm's or the computed-torque run is
+            recorded in its ArmResult (``failure``) instead.
     """
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller {controller!r}; choose {', '.join(CONTROLLERS)}")
@@ -391,10 +407,15 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
                                              friction=friction,
                                              enforce_effort_limits=enforce_effort_limits),
                          horizon=horizon, config=config, max_steps=max_steps)
-    c_run = simulate_arm(loop=build_arm_loop(coupled_model, c_design, c_reference,
-                                             friction=friction,
-                                             enforce_effort_limits=enforce_effort_limits),
-                         horizon=horizon, config=config, max_steps=max_steps)
+    # The original arm is what the redesign is compared with: if its loop
+    # fails (e.g. saturated), that is a finding, recorded rather than raised.
+    c_loop = build_arm_loop(coupled_model, c_design, c_reference, friction=friction,
+                            enforce_effort_limits=enforce_effort_limits)
+    try:
+        c_run = simulate_arm(loop=c_loop, horizon=horizon, config=config, max_steps=max_steps)
+    except SimulationError as e:
+        c_run = ArmResult.failed(coupled_model.name, c_reference.names, str(e),
+                                 c_loop.description())
     prediction = _predict(d_design, d_reference, friction, horizon, config, record)
     c_prediction = _predict(c_design, c_reference, friction, horizon, config, record)
 

@@ -48,7 +48,15 @@ class JointMetrics:
     final_error: float
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """JSON-ready; a metric of a failed run (NaN) becomes None."""
+        return {k: json_number(v) for k, v in dataclasses.asdict(self).items()}
+
+
+def json_number(value):
+    """``value`` unless it is a non-finite float, which becomes None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +95,8 @@ class ArmResult:
         warnings: limits the run exceeded, in words.
         parameters: what the run used (controllers, reference, friction, integrator).
         trace: every step's signals.
+        failure: why the run did not complete (then every metric is NaN and
+            the trace empty), or None.
     """
 
     model: str
@@ -99,6 +109,23 @@ class ArmResult:
     warnings: tuple[str, ...]
     parameters: dict
     trace: ArmTrace = dataclasses.field(repr=False)
+    failure: str | None = None
+
+    @classmethod
+    def failed(cls, model: str, names, message: str, parameters: dict | None = None
+               ) -> ArmResult:
+        """The record of a run that did not complete."""
+        nan = math.nan
+        n = len(names)
+        empty = np.zeros((n, 0))
+        trace = ArmTrace(time=np.zeros(0), phi=empty, phi_dot=empty, phi_desired=empty,
+                         phi_dot_desired=empty, control=empty, q=empty, v=empty,
+                         actuation=empty)
+        return cls(model=model, joints=tuple(JointMetrics(name, nan, nan, nan, nan)
+                                             for name in names),
+                   steps=0, derivative_evaluations=0, wall_time=nan, actuation_peaks=(),
+                   effort_limits=(), warnings=(), parameters=parameters or {},
+                   trace=trace, failure=message)
 
     def metric(self, name: str) -> np.ndarray:
         """One metric ("ise", "joule", "max_torque", "final_error") per actuator."""
@@ -106,8 +133,9 @@ class ArmResult:
 
     def to_dict(self) -> dict:
         return {"model": self.model, "joints": [j.to_dict() for j in self.joints],
+                "failure": self.failure,
                 "steps": self.steps, "derivative_evaluations": self.derivative_evaluations,
-                "wall_time": self.wall_time,
+                "wall_time": json_number(self.wall_time),
                 "actuation_peaks": list(self.actuation_peaks),
                 "effort_limits": [x if math.isfinite(x) else None for x in self.effort_limits],
                 "warnings": list(self.warnings), "parameters": self.parameters}
