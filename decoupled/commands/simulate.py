@@ -187,7 +187,7 @@ def summary(result, args) -> str:
         f"({math.degrees(prof['theta_f'] - prof['theta_0']):.4g}° travel) in {prof['t_f']:g} s, "
         "bang-bang eq. (18)",
         f"  friction         {'none' if p['friction'] is None else f'Stribeck × {args.friction_scale:g}'}",
-        f"  parameters       " + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+        "  parameters       " + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
                                             for k, v in p["controller_parameters"].items()),
         f"  ISE              {result.ise:.6g} rad²·s  (paper's column ∫e²dt / h with "
         f"h = {result.paper_step:g} s: {result.ise_paper:.6g})",

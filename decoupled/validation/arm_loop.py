@@ -17,43 +17,24 @@ the loop. :class:`ArmLoop` takes ready-made controller systems.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 
-import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder, System
+from pydrake.systems.framework import DiagramBuilder, System
 from pydrake.systems.primitives import Multiplexer
 
 from decoupled.controllers import build_controller
 from decoupled.decoupling import check_decoupling
 from decoupled.errors import InputError, ModelError
-from decoupled.models.loading import LoadedModel, load_model
+from decoupled.models.loading import LoadedModel
+from decoupled.validation.arm_diagram import ArmDiagram, as_model
 from decoupled.validation.design import ArmDesign, design_controllers
 from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_reference
-from decoupled.validation.wiring import initial_plant_state, wire_arm
+from decoupled.validation.wiring import wire_arm
 
 _REQUIRED_PORTS = ("estimated_state", "desired_state")
 
 
-def as_model(model) -> LoadedModel:
-    """``model`` itself, or the model loaded from a bundled name or a path."""
-    return model if isinstance(model, LoadedModel) else load_model(model)
-
-
-def build_into(builder: DiagramBuilder, diagram: Diagram, model: LoadedModel) -> None:
-    """``builder.BuildInto(diagram)``, with a clear error if the model's plant
-    is already part of another diagram."""
-    try:
-        builder.BuildInto(diagram)
-    except RuntimeError as e:
-        if "already been built into" in str(e):
-            raise InputError(f"the plant of model '{model.name}' is already part of "
-                             "another closed loop; load the model again for each loop"
-                             ) from None
-        raise
-
-
-class ArmLoop(Diagram):
+class ArmLoop(ArmDiagram):
     """Per-actuator controllers on a continuous ``MultibodyPlant``.
 
     Output ports (n actuators, vectors in the actuator map's order):
@@ -117,71 +98,18 @@ class ArmLoop(Diagram):
                                 controller.GetInputPort("desired_acceleration"))
             builder.Connect(controller.GetOutputPort("control"), controls.get_input_port(i))
         wiring.close(builder, controls.get_output_port())
-        build_into(builder, self, model)
-        self._model = model
-        self._reference = reference
+        self._finish(builder, model, reference, wiring)
         self._controllers = controllers
-        self._wiring = wiring
-        self._initial_state = initial_plant_state(wiring, reference)
-        self._friction = wiring.friction.parameters if wiring.friction is not None else None
         self.design: ArmDesign | None = None
-
-    @property
-    def model(self) -> LoadedModel:
-        return self._model
-
-    @property
-    def plant(self):
-        return self._model.plant
-
-    @property
-    def reference(self) -> ArmReference:
-        return self._reference
 
     @property
     def controllers(self) -> tuple[System, ...]:
         return self._controllers
 
-    @property
-    def Cq(self) -> np.ndarray:
-        """φ = Cq q."""
-        return self._wiring.Cq
-
-    @property
-    def Cv(self) -> np.ndarray:
-        """φ̇ = Cv v."""
-        return self._wiring.Cv
-
-    @property
-    def B(self) -> np.ndarray:
-        """Plant actuation u = B τφ."""
-        return self._wiring.B
-
-    @property
-    def friction(self):
-        """Each actuator's StribeckParameters, or None."""
-        return self._friction
-
     def description(self) -> dict:
         """What the loop is made of, JSON-ready."""
-        return {"loop": "per-actuator controllers",
-                "enforce_effort_limits": self._wiring.enforce_effort_limits,
-                "design": self.design.to_dict() if self.design is not None else None,
-                "friction": None if self._friction is None else
-                [dataclasses.asdict(f) for f in self._friction]}
-
-    def max_torque(self, root_context) -> np.ndarray:
-        """max |τφ| (N·m) per actuator over the steps simulated so far, from
-        the context of this loop or of any diagram that contains it."""
-        metrics = self._wiring.metrics
-        return metrics.max_torque(metrics.GetMyContextFromRoot(root_context))
-
-    def set_initial_state(self, root_context) -> None:
-        """Puts the plant at rest at q0 = T⁻¹ φ0, in the context of this loop
-        or of any diagram that contains it."""
-        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetPositionsAndVelocities(plant_context, self._initial_state)
-
+        return {"loop": "per-actuator controllers", **self._common_description(),
+                "design": self.design.to_dict() if self.design is not None else None}
 
 def build_arm_loop(model, design: ArmDesign, reference: ArmReference, *,
                    friction=None, enforce_effort_limits: bool = False) -> ArmLoop:

@@ -44,7 +44,8 @@ from decoupled.errors import InputError, ModelError, SimulationError
 from decoupled.models.loading import load_model
 from decoupled.simulation import SimulationResult, default_simulator_config, simulate
 from decoupled.systems.friction import StribeckParameters
-from decoupled.validation.arm_loop import as_model, build_arm_loop
+from decoupled.validation.arm_diagram import as_model
+from decoupled.validation.arm_loop import build_arm_loop
 from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gains
 from decoupled.validation.design import ArmDesign, design_controllers, resolve_arm
 from decoupled.validation.dynamics import reference_torques

@@ -19,19 +19,18 @@ gains; they matter only against model error and disturbances (friction).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 from pydrake.systems.controllers import InverseDynamicsController
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import MatrixGain
 
 from decoupled.errors import InputError
 from decoupled.systems.lqr import lqr_gain
-from decoupled.validation.arm_loop import as_model, build_into
+from decoupled.validation.arm_diagram import ArmDiagram, as_model
 from decoupled.validation.reference import ArmReference
-from decoupled.validation.wiring import initial_plant_state, wire_arm
+from decoupled.validation.wiring import wire_arm
 
 
 def default_gains(arm, inertias) -> tuple[np.ndarray, np.ndarray]:
@@ -51,7 +50,7 @@ def _gain_vector(values, n: int, what: str) -> np.ndarray:
     return values
 
 
-class ComputedTorqueLoop(Diagram):
+class ComputedTorqueLoop(ArmDiagram):
     """Drake's ``InverseDynamicsController`` closing a continuous plant.
 
     Output ports: as :class:`~decoupled.validation.arm_loop.ArmLoop`
@@ -104,26 +103,9 @@ class ComputedTorqueLoop(Diagram):
                         to_actuators.get_input_port())
         wiring.close(builder, to_actuators.get_output_port())
         builder.ExportOutput(controller.get_output_port_generalized_force(), "generalized_force")
-        build_into(builder, self, model)
-        self._model = model
+        self._finish(builder, model, reference, wiring)
         self._control_model = control_model  # the controller refers to its plant
         self._controller = controller
-        self._reference = reference
-        self._wiring = wiring
-        self._friction = wiring.friction.parameters if wiring.friction is not None else None
-        self._initial_state = initial_plant_state(wiring, reference)
-
-    @property
-    def model(self):
-        return self._model
-
-    @property
-    def plant(self):
-        return self._model.plant
-
-    @property
-    def reference(self) -> ArmReference:
-        return self._reference
 
     @property
     def controller(self) -> InverseDynamicsController:
@@ -137,28 +119,7 @@ class ComputedTorqueLoop(Diagram):
     def kd(self) -> np.ndarray:
         return self._kd.copy()
 
-    @property
-    def Cq(self) -> np.ndarray:
-        return self._wiring.Cq
-
-    @property
-    def Cv(self) -> np.ndarray:
-        return self._wiring.Cv
-
     def description(self) -> dict:
         return {"loop": "computed torque (Drake InverseDynamicsController)",
-                "enforce_effort_limits": self._wiring.enforce_effort_limits,
-                "kp": self._kp.tolist(), "kd": self._kd.tolist(),
-                "friction": None if self._friction is None else
-                [dataclasses.asdict(f) for f in self._friction]}
-
-    def max_torque(self, root_context) -> np.ndarray:
-        """max |τφ| (N·m) per actuator over the steps simulated so far, from
-        the context of this loop or of any diagram that contains it."""
-        metrics = self._wiring.metrics
-        return metrics.max_torque(metrics.GetMyContextFromRoot(root_context))
-
-    def set_initial_state(self, root_context) -> None:
-        """Puts the plant at rest at q0 = T⁻¹ φ0."""
-        self.plant.SetPositionsAndVelocities(
-            self.plant.GetMyMutableContextFromRoot(root_context), self._initial_state)
+                **self._common_description(),
+                "kp": self._kp.tolist(), "kd": self._kd.tolist()}
