@@ -2,8 +2,9 @@
 
 ``data/paper_tables.json`` is a verbatim copy of the paper's tables and
 parameters (see ``REPRODUCTION.md`` in the paper's folder for what they encode).
-Nothing in the toolkit computes a result from these tables: they are the
-"paper" column next to "ours".
+The printed results are only ever the "paper" column next to "ours"; of the
+parameters, Table I is design input to the KR 16 models and the bang-bang
+stroke sizes their effort limits.
 """
 
 from __future__ import annotations
