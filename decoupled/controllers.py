@@ -60,6 +60,22 @@ CONTROLLER_NAMES = {
 }
 
 
+#: The controller names, in the paper's order.
+CONTROLLERS = tuple(CONTROLLER_NAMES.values())
+
+#: Input ports every controller system has (MRAC also ``desired_acceleration``).
+REQUIRED_INPUT_PORTS = ("estimated_state", "desired_state")
+
+
+def check_controller_ports(system: System) -> None:
+    """InputError unless ``system`` has the controller ports the loops connect."""
+    for name in REQUIRED_INPUT_PORTS:
+        if not system.HasInputPort(name):
+            raise InputError(f"controller {system.get_name()!r} has no input port {name!r}")
+    if not system.HasOutputPort("control"):
+        raise InputError(f"controller {system.get_name()!r} has no output port 'control'")
+
+
 def controller_name(parameters: ControllerParameters) -> str:
     """"lead", "lqr", "mrac" or "twisting"."""
     try:

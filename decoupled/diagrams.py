@@ -24,13 +24,12 @@ def paper_loop(controller: str, robot: str = "2r", friction_scale: float = 1.0):
     from decoupled.loop import JointLoop
     from decoupled.scenarios import PAPER_PROFILE, arm
 
+    from decoupled.systems.friction import friction_from_scale
+
     a = arm(robot)
-    friction = None
-    if friction_scale > 0:
-        from decoupled.systems.friction import StribeckParameters
-        friction = StribeckParameters().scaled(friction_scale)
     loop = JointLoop(build_controller(a.controller(controller), a.design_inertia),
-                     plant_inertia=a.design_inertia, profile=PAPER_PROFILE, friction=friction)
+                     plant_inertia=a.design_inertia, profile=PAPER_PROFILE,
+                     friction=friction_from_scale(friction_scale))
     loop.set_name(f"{controller}_loop")
     return loop
 

@@ -1,8 +1,10 @@
-"""Writing output files all-or-nothing.
+"""Output files: checked before any work, written all-or-nothing.
 
-Every file the toolkit writes goes through :func:`atomic_path`: it is written
-under a temporary name in the same folder and renamed into place only when
-complete, so an interrupted run never leaves a half-written file behind.
+:func:`check_output_path` is called by every command before it starts
+computing, so that a bad path fails in a second, not after the run.
+:func:`atomic_path` writes under a temporary name in the same folder and
+renames into place only when complete, so an interrupted run never leaves a
+half-written file behind.
 """
 
 from __future__ import annotations
@@ -14,6 +16,39 @@ from pathlib import Path
 
 from decoupled.errors import InputError
 
+#: Formats matplotlib writes that the toolkit offers for figures.
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def check_output_path(path, suffixes=None) -> Path:
+    """``path`` as a Path, or InputError if it cannot be written.
+
+    The parent must be an existing folder, ``path`` must not be a folder, and
+    with ``suffixes`` given its suffix must be one of them.
+    """
+    path = Path(path)
+    folder = path.parent
+    if not folder.exists():
+        raise InputError(f"cannot write {path}: folder {folder} does not exist")
+    if not folder.is_dir():
+        raise InputError(f"cannot write {path}: {folder} is not a folder")
+    if path.is_dir():
+        raise InputError(f"cannot write {path}: it is a folder")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise InputError(f"cannot write {path}: the file name must end in "
+                         + ", ".join(suffixes))
+    return path
+
+
+def make_folder(path) -> Path:
+    """Creates folder ``path`` (and its parents) or raises InputError saying why not."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create folder {path}: {e.strerror}") from None
+    return path
+
 
 @contextlib.contextmanager
 def atomic_path(path):
@@ -22,11 +57,9 @@ def atomic_path(path):
     The temporary file keeps ``path``'s suffix, so writers that choose a format
     by extension (matplotlib, Graphviz) behave as for ``path`` itself.
     """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {path}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=folder)
+    path = check_output_path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp",
+                               dir=path.parent)
     os.close(fd)
     os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual mode.
     try:

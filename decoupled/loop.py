@@ -16,14 +16,11 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import MatrixGain, Multiplexer
 
-from decoupled.errors import InputError
+from decoupled.controllers import check_controller_ports
 from decoupled.systems.bang_bang import BangBangProfile, BangBangSource
 from decoupled.systems.friction import StribeckParameters
 from decoupled.systems.joint_plant import JointPlant
 from decoupled.systems.metrics import TrackingMetrics
-
-_REQUIRED_PORTS = ("estimated_state", "desired_state")
-
 
 class JointLoop(Diagram):
     """Reference, controller, joint plant (with optional friction) and metrics.
@@ -52,18 +49,14 @@ class JointLoop(Diagram):
                  profile: BangBangProfile, friction: StribeckParameters | None = None,
                  friction_as_printed: bool = False):
         super().__init__()
-        for name in _REQUIRED_PORTS:
-            if not controller.HasInputPort(name):
-                raise InputError(f"controller {controller.get_name()!r} has no input port {name!r}")
-        if not controller.HasOutputPort("control"):
-            raise InputError(f"controller {controller.get_name()!r} has no output port 'control'")
+        check_controller_ports(controller)
         builder = DiagramBuilder()
         reference = builder.AddNamedSystem("reference", BangBangSource(profile))
         builder.AddNamedSystem("controller", controller)
         plant = builder.AddNamedSystem("plant", JointPlant(
             plant_inertia, friction, initial_angle=profile.theta_0,
             friction_as_printed=friction_as_printed))
-        ideal_torque = abs(plant_inertia * profile.acceleration)
+        ideal_torque = profile.ideal_torque(plant_inertia)
         metrics = builder.AddNamedSystem(
             "metrics", TrackingMetrics(torque_scale=ideal_torque if ideal_torque > 0 else 1.0,
                                        switch_times=profile.switch_times))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from decoupled.controllers import LeadParameters
+from decoupled.controllers import CONTROLLERS, LeadParameters
 from decoupled.errors import InputError
 from decoupled.systems.bang_bang import BangBangProfile
 from decoupled.systems.friction import StribeckParameters
@@ -54,8 +54,8 @@ class Arm:
     def controller(self, name: str):
         """The paper's parameters for controller ``name``."""
         key = name.lower() if isinstance(name, str) else name
-        if key not in ("lead", "lqr", "mrac", "twisting"):
-            raise InputError(f"unknown controller {name!r}; choose lead, lqr, mrac or twisting")
+        if key not in CONTROLLERS:
+            raise InputError(f"unknown controller {name!r}; choose " + ", ".join(CONTROLLERS))
         return getattr(self, key)
 
     @property

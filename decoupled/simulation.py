@@ -22,8 +22,9 @@ import math
 import time
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator, SimulatorConfig,
+                                      SimulatorStatus)
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
 from decoupled.controllers import ControllerParameters, build_controller, controller_name
@@ -35,18 +36,78 @@ from decoupled.systems.friction import StribeckParameters
 from decoupled.systems.joint_plant import check_inertia
 
 
-def default_simulator_config() -> SimulatorConfig:
-    """RK3 with error control at accuracy 1e-6; steps of at most 10 ms."""
-    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-6,
-                           max_step_size=1e-2, use_error_control=True)
+DEFAULT_MAX_STEPS = 2_000_000
+"""Step budget of one run (about a minute of a loop with Python systems); a
+loop that needs more is reported as an error, not waited for."""
+
+MINIMUM_STEP = 1e-10
+"""Smallest step (s) error control may ask for before the run is declared
+stiff beyond reason or diverging (the paper's loops never go below 1e-7 s)."""
+
+
+def default_simulator_config(*, accuracy: float = 1e-6,
+                             max_step_size: float = 1e-2) -> SimulatorConfig:
+    """RK3 with error control at ``accuracy``; steps of at most ``max_step_size`` (s)."""
+    if not (math.isfinite(accuracy) and 0 < accuracy < 1):
+        raise InputError(f"accuracy must be in (0, 1), got {accuracy}")
+    if not (math.isfinite(max_step_size) and max_step_size > 0):
+        raise InputError(f"maximum step must be positive, got {max_step_size} s")
+    return SimulatorConfig(integration_scheme="runge_kutta3", accuracy=accuracy,
+                           max_step_size=max_step_size, use_error_control=True)
 
 
 def fixed_step_config(step: float = 1e-5, scheme: str = "runge_kutta2") -> SimulatorConfig:
     """A fixed-step configuration like the paper's (1e-5 s)."""
     if not (math.isfinite(step) and step > 0):
-        raise InputError(f"step must be positive, got {step} s")
+        raise InputError(f"fixed step must be positive and finite, got {step} s")
     return SimulatorConfig(integration_scheme=scheme, max_step_size=step,
                            use_error_control=False)
+
+
+def integrator_description(config: SimulatorConfig) -> dict:
+    """The integrator settings of ``config``, JSON-ready."""
+    return {"scheme": config.integration_scheme,
+            "accuracy": config.accuracy if config.use_error_control else None,
+            "max_step_size": config.max_step_size,
+            "error_control": config.use_error_control}
+
+
+def advance(simulator: Simulator, duration: float, *, max_steps: int = DEFAULT_MAX_STEPS,
+            what: str = "simulation") -> float:
+    """Initializes ``simulator`` and advances it to ``duration`` (s); returns the wall time.
+
+    Raises SimulationError, naming ``what``, if the integrator fails (a step
+    below :data:`MINIMUM_STEP` or a system raising on non-finite values,
+    which is how a diverging loop shows) or needs more than ``max_steps``
+    steps. The step budget costs a per-step check (about 6 % of a run).
+    """
+    integrator = simulator.get_mutable_integrator()
+    if not integrator.get_fixed_step_mode():
+        integrator.set_requested_minimum_step_size(min(MINIMUM_STEP, 1e-6 * duration))
+        integrator.set_throw_on_minimum_step_size_violation(True)
+
+    def within_budget(context):
+        if integrator.get_num_steps_taken() > max_steps:
+            return EventStatus.ReachedTermination(simulator.get_system(), "step budget")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(within_budget)
+    context = simulator.get_context()
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        status = simulator.AdvanceTo(duration)
+    except (RuntimeError, OverflowError, ValueError, ZeroDivisionError) as e:
+        raise SimulationError(
+            f"{what} failed at t = {context.get_time():.6g} s (the loop probably "
+            f"diverged): {e}") from None
+    wall_time = time.perf_counter() - start
+    if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+        raise SimulationError(
+            f"{what} gave up after {max_steps} integrator steps at t = "
+            f"{context.get_time():.4g} s of {duration:g} s ({wall_time:.1f} s of wall time): "
+            "the loop is too stiff or nearly unstable for these parameters")
+    return wall_time
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,9 +166,8 @@ class SimulationResult:
 
 
 def _describe(value):
-    if dataclasses.is_dataclass(value):
-        return {f.name: _describe(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    return value
+    """A parameter dataclass as a dict (None stays None)."""
+    return dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
 
 
 def simulate(*, controller: ControllerParameters, plant_inertia: float,
@@ -118,7 +178,8 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
              config: SimulatorConfig | None = None,
              paper_step: float | None = None,
              record: bool = False,
-             friction_as_printed: bool = False) -> SimulationResult:
+             friction_as_printed: bool = False,
+             max_steps: int = DEFAULT_MAX_STEPS) -> SimulationResult:
     """Runs one joint of inertia ``plant_inertia`` (kg·m²) under ``controller``.
 
     Args:
@@ -137,10 +198,12 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
         record: keep per-step signals in ``result.trace``.
         friction_as_printed: add τf as eq. (29) prints it, instead of
             subtracting it (for showing that the printed sign is wrong).
+        max_steps: the step budget (see :func:`advance`).
 
     Raises:
         InputError: on a non-physical parameter.
-        SimulationError: if the integrator fails or the loop diverges.
+        SimulationError: if the integrator fails, the loop diverges or the
+            run needs more than ``max_steps`` steps.
     """
     plant_inertia = check_inertia(plant_inertia, "plant inertia")
     design_inertia = plant_inertia if design_inertia is None else check_inertia(
@@ -167,15 +230,7 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
     ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()
     loop_context = loop.GetMyContextFromRoot(context)
-    start = time.perf_counter()
-    try:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration)
-    except (RuntimeError, OverflowError, ValueError) as e:
-        raise SimulationError(
-            f"{name} simulation failed at t = {context.get_time():.6g} s "
-            f"(the loop probably diverged): {e}") from None
-    wall_time = time.perf_counter() - start
+    wall_time = advance(simulator, duration, max_steps=max_steps, what=f"{name} simulation")
 
     ise = loop.GetOutputPort("ise").Eval(loop_context)[0]
     joule = loop.GetOutputPort("joule").Eval(loop_context)[0]
@@ -208,10 +263,7 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
         "friction": _describe(friction),
         "friction_as_printed": friction_as_printed,
         "duration": duration,
-        "integrator": {"scheme": config.integration_scheme,
-                       "accuracy": config.accuracy if config.use_error_control else None,
-                       "max_step_size": config.max_step_size,
-                       "error_control": config.use_error_control},
+        "integrator": integrator_description(config),
     }
     return SimulationResult(
         controller=name, ise=ise, ise_paper=ise / paper_step, paper_step=paper_step,

@@ -84,6 +84,14 @@ def test_plot_is_written(tmp_path, capsys):
     (["--controller", "lqr", "--gamma", "3"], "--gamma does not apply to the lqr controller"),
     (["--controller", "lqr", "--integrator", "rk99"], "unknown integrator 'rk99'"),
     (["--controller", "lqr", "--accuracy", "2"], "accuracy must be in"),
+    (["--controller", "lqr", "--fixed-step", "inf"], "fixed step must be positive and finite"),
+    (["--controller", "lqr", "--fixed-step", "0"], "fixed step must be positive and finite"),
+    (["--controller", "lqr", "--tf", "1e-300"], "needs a non-finite acceleration"),
+    (["--controller", "lqr", "--theta-f", "1e300"], "torque_scale .* is out of range"),
+    (["--controller", "lead", "--lead-gain", "1e308"], "gives non-finite coefficients"),
+    (["--controller", "lqr", "--inertia", "1e-308"], "LQR design failed"),
+    (["--controller", "lqr", "--plot", "/tmp/decoupled-no-suffix"], "must end in .png"),
+    (["--controller", "lqr", "--plot", "/nonexistent-folder/x.png"], "does not exist"),
 ])
 def test_bad_parameters_exit_2_with_one_line(capsys, argv, message):
     assert main(["simulate", *argv]) == 2
@@ -97,6 +105,27 @@ def test_unknown_controller_is_exit_2(capsys):
         main(["simulate", "--controller", "pid"])
     assert e.value.code == 2
     assert "invalid choice: 'pid'" in capsys.readouterr().err
+
+
+def test_plot_into_a_file_as_folder_is_exit_2(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["simulate", "--controller", "lqr", "--plot", str(blocker / "x.png")]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+    assert main(["simulate", "--controller", "lqr", "--plot", str(tmp_path)]) == 2
+    assert "it is a folder" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [
+    # Non-finite adaptation at once: raised by the MRAC system, not waited for.
+    ["--controller", "mrac", "--gamma", "1e308", "--inertia", "0.5", "--design-inertia", "0.4"],
+    # A loop so stiff that error control asks for steps below 1e-10 s.
+    ["--controller", "lead", "--lead-gain", "1e20"],
+])
+def test_runaway_loops_fail_fast_with_exit_1(capsys, argv):
+    assert main(["simulate", *argv]) == 1
+    err = capsys.readouterr().err
+    assert "diverged" in err and err.count("\n") == 1
 
 
 def test_diverging_simulation_is_reported_with_exit_1(capsys):

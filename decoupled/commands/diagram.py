@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from decoupled.controllers import CONTROLLERS
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
@@ -13,8 +15,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Write the Graphviz (DOT) source of the closed loop of one controller "
         "on the paper's joint, with every subsystem expanded, and render it to SVG and PNG "
         "when Graphviz's `dot` is installed (apt install graphviz).")
-    parser.add_argument("--controller", choices=("lead", "lqr", "mrac", "twisting"),
-                        required=True)
+    parser.add_argument("--controller", choices=CONTROLLERS, required=True)
     parser.add_argument("--robot", choices=("2r", "3r"), default="2r")
     parser.add_argument("--friction-scale", type=float, default=1.0, metavar="X",
                         help="friction in the drawn loop (default 1; 0 leaves the friction "
@@ -27,10 +28,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from decoupled.diagrams import dot_available, loop_graphviz, paper_loop, render
-    from decoupled.errors import InputError
+    from decoupled.fileio import check_output_path
 
-    if not args.friction_scale >= 0:
-        raise InputError(f"--friction-scale must be non-negative, got {args.friction_scale}")
+    if args.out is not None:
+        check_output_path(args.out)
     source = loop_graphviz(paper_loop(args.controller, args.robot, args.friction_scale))
     if args.out is None:
         sys.stdout.write(source)

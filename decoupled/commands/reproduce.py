@@ -29,7 +29,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args) -> int:
     from decoupled.errors import InputError
-    from decoupled.fileio import write_text
+    from decoupled.fileio import make_folder, write_text
     from decoupled.reproduction.report import (build_report, build_tables, outside_tolerance,
                                                to_json)
     from decoupled.reproduction.runner import default_workers, plan, run_all
@@ -42,7 +42,7 @@ def run(args) -> int:
     if workers < 1:
         raise InputError(f"--jobs must be at least 1, got {workers}")
     for folder in (out, out / "figures", out / "diagrams"):
-        folder.mkdir(parents=True, exist_ok=True)
+        make_folder(folder)
 
     tasks = plan()
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))

@@ -12,7 +12,7 @@ import dataclasses
 import json
 import math
 
-CONTROLLERS = ("lead", "lqr", "mrac", "twisting")
+from decoupled.controllers import CONTROLLERS
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -112,35 +112,28 @@ _CONTROLLER_FLAGS = {
 
 
 def run(args) -> int:
-    from pydrake.systems.analysis import SimulatorConfig
-
-    from decoupled.errors import InputError
+    from decoupled.fileio import FIGURE_SUFFIXES, check_output_path
     from decoupled.scenarios import arm as paper_arm
-    from decoupled.simulation import simulate
+    from decoupled.simulation import default_simulator_config, fixed_step_config, simulate
     from decoupled.systems.bang_bang import BangBangProfile
-    from decoupled.systems.friction import StribeckParameters
+    from decoupled.systems.friction import friction_from_scale
 
+    if args.plot:
+        check_output_path(args.plot, FIGURE_SUFFIXES)
     arm = paper_arm(args.robot)
     parameters = controller_parameters(arm, args)
     inertia = arm.design_inertia if args.inertia is None else args.inertia
     design_inertia = inertia if args.design_inertia is None else args.design_inertia
     profile = BangBangProfile(theta_0=args.theta_0, theta_f=args.theta_f, t_f=args.tf)
-    friction = StribeckParameters().scaled(args.friction_scale)
-    if args.fixed_step is not None:
-        if not args.fixed_step > 0:
-            raise InputError(f"--fixed-step must be positive, got {args.fixed_step} s")
-        config = SimulatorConfig(integration_scheme=args.integrator,
-                                 max_step_size=args.fixed_step, use_error_control=False)
-    else:
-        if not (0 < args.accuracy < 1):
-            raise InputError(f"--accuracy must be in (0, 1), got {args.accuracy}")
-        config = SimulatorConfig(integration_scheme=args.integrator, accuracy=args.accuracy,
-                                 max_step_size=min(1e-2, args.tf / 10),
-                                 use_error_control=True)
     _check_scheme(args.integrator)
+    if args.fixed_step is not None:
+        config = fixed_step_config(args.fixed_step, args.integrator)
+    else:
+        config = default_simulator_config(accuracy=args.accuracy)
+        config.integration_scheme = args.integrator
     result = simulate(controller=parameters, plant_inertia=inertia,
                       design_inertia=design_inertia, profile=profile,
-                      friction=friction if args.friction_scale > 0 else None,
+                      friction=friction_from_scale(args.friction_scale),
                       config=config, record=bool(args.plot))
     if args.plot:
         _plot(result, profile, inertia, args)

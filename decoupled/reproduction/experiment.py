@@ -11,6 +11,8 @@ import argparse
 import time
 from pathlib import Path
 
+from decoupled.errors import InputError
+from decoupled.fileio import make_folder
 from decoupled.reproduction import findings, report
 from decoupled.reproduction.runner import default_workers, plan, run_all
 
@@ -25,12 +27,17 @@ def main(*, name: str, description: str, tables=(), extras=(), figures=(), argv=
                         help=f"folder for the figures (default results/{name})")
     parser.add_argument("--jobs", type=int, default=default_workers(), metavar="N")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {args.jobs}")
     out = Path(args.out)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
+    try:
+        make_folder(out / "figures")
+    except InputError as e:
+        parser.error(str(e))
     tasks = [t for t in plan() if (t.kind == "row" and t.row.table in tables)
              or t.key in extras or t.key in figures]
     start = time.perf_counter()
-    results = run_all(tasks, out, workers=max(1, args.jobs))
+    results = run_all(tasks, out, workers=args.jobs)
     all_ok = True
     for table in tables:
         title, header, fields = report.TABLE_TITLES[table]

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from decoupled.errors import InputError
+from decoupled.errors import InputError, SimulationError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,9 +56,27 @@ class StribeckParameters:
     def torque(self, velocity):
         """τf (N·m) at ``velocity`` (rad/s); accepts scalars or arrays."""
         v = np.asarray(velocity, dtype=float)
+        if v.ndim == 0:
+            return self.torque_at(float(v))
         stribeck = self.static * np.exp(-np.abs(v / self.stribeck_velocity) ** self.exponent)
-        tau = (self.coulomb + stribeck) * np.sign(v) + self.viscous * v
-        return float(tau) if tau.ndim == 0 else tau
+        return (self.coulomb + stribeck) * np.sign(v) + self.viscous * v
+
+    def torque_at(self, v: float) -> float:
+        """τf (N·m) at one velocity ``v`` (rad/s), in plain floats (the hot path)."""
+        if v == 0.0:
+            return 0.0
+        magnitude = self.coulomb + self.static * math.exp(
+            -abs(v / self.stribeck_velocity) ** self.exponent)
+        return math.copysign(magnitude, v) + self.viscous * v
+
+
+def friction_from_scale(scale: float) -> StribeckParameters | None:
+    """The paper's 2R coefficients times ``scale`` (30 for its 3R arm); None for 0.
+
+    Raises InputError unless ``scale`` is finite and non-negative.
+    """
+    parameters = StribeckParameters().scaled(scale)
+    return None if scale == 0 else parameters
 
 
 class StribeckFriction(LeafSystem):
@@ -82,10 +100,7 @@ class StribeckFriction(LeafSystem):
         return self._p
 
     def _calc_friction_torque(self, context, output):
-        v = self.velocity_port.Eval(context)[0]
-        p = self._p
-        if v == 0.0:
-            output.SetAtIndex(0, 0.0)
-            return
-        magnitude = p.coulomb + p.static * math.exp(-abs(v / p.stribeck_velocity) ** p.exponent)
-        output.SetAtIndex(0, math.copysign(magnitude, v) + p.viscous * v)
+        v = self.velocity_port.EvalBasicVector(context).GetAtIndex(0)
+        if not math.isfinite(v):
+            raise SimulationError(f"joint velocity is {v} rad/s at t = {context.get_time():.6g} s")
+        output.SetAtIndex(0, self._p.torque_at(v))

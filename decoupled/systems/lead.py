@@ -115,8 +115,12 @@ def lead_compensator(design: LeadDesign) -> LinearSystem:
     ẋ = (e − x)/(α T),  u = Kc (1 − 1/α) x + (Kc/α) e.
     """
     a, T, kc = design.alpha, design.time_constant, design.kc
-    return LinearSystem(A=[[-1.0 / (a * T)]], B=[[1.0 / (a * T)]],
-                        C=[[kc * (1.0 - 1.0 / a)]], D=[[kc / a]])
+    coefficients = (1.0 / (a * T), kc * (1.0 - 1.0 / a), kc / a)
+    if not all(math.isfinite(c) for c in coefficients):
+        raise InputError(f"lead compensator K0 = {design.gain:g} N·m/rad, ωc = "
+                         f"{design.crossover:g} rad/s gives non-finite coefficients")
+    return LinearSystem(A=[[-coefficients[0]]], B=[[coefficients[0]]],
+                        C=[[coefficients[1]]], D=[[coefficients[2]]])
 
 
 class LeadController(Diagram):

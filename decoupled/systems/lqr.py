@@ -48,10 +48,19 @@ class LqrWeights:
         return np.array([[self.r]])
 
 
+def _solve(function, *args):
+    """Drake's LQR, with its failures (e.g. an ill-conditioned Riccati equation
+    for an absurd inertia or weight) as InputError."""
+    try:
+        return function(*args)
+    except RuntimeError as e:
+        raise InputError(f"LQR design failed: {e}") from None
+
+
 def lqr_gain(weights: LqrWeights, inertia: float) -> np.ndarray:
     """K = [K1 (N·m/rad), K2 (N·m·s/rad)] for the design inertia (kg·m²)."""
     system = double_integrator(inertia)
-    K, _ = LinearQuadraticRegulator(system.A(), system.B(), weights.Q, weights.R)
+    K, _ = _solve(LinearQuadraticRegulator, system.A(), system.B(), weights.Q, weights.R)
     return K.reshape(2)
 
 
@@ -69,7 +78,7 @@ class LqrController(Diagram):
         super().__init__()
         self._weights = weights
         model = double_integrator(check_inertia(design_inertia, "design inertia"))
-        regulator = LinearQuadraticRegulator(model, weights.Q, weights.R)
+        regulator = _solve(LinearQuadraticRegulator, model, weights.Q, weights.R)
         self._gain = -np.asarray(regulator.D()).reshape(2)
         builder = DiagramBuilder()
         error = export_tracking_error(builder, STATE_ERROR)

@@ -72,6 +72,9 @@ def peak_magnitude(times, values, breaks=()) -> float:
 def _check_scale(value: float, what: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise InputError(f"metrics {what} must be positive, got {value}")
+    if not (0 < value * value < math.inf):
+        raise InputError(f"metrics {what} {value:g} is out of range: its square is not a "
+                         "finite positive number")
     return float(value)
 
 

@@ -17,7 +17,7 @@ import math
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from decoupled.errors import InputError
+from decoupled.errors import InputError, SimulationError
 from decoupled.systems.joint_plant import check_inertia
 
 
@@ -120,4 +120,9 @@ class MracController(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         v, s = self._signals(context)
-        derivatives.get_mutable_vector().SetAtIndex(0, -self._p.gamma * v * s / self._initial_estimate)
+        rate = -self._p.gamma * v * s / self._initial_estimate
+        if not math.isfinite(rate):
+            # An error-controlled integrator would shrink its step forever.
+            raise SimulationError(f"MRAC adaptation rate is {rate} at t = "
+                                  f"{context.get_time():.6g} s (the loop diverged)")
+        derivatives.get_mutable_vector().SetAtIndex(0, rate)

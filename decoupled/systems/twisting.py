@@ -16,7 +16,7 @@ import math
 
 from pydrake.systems.framework import LeafSystem
 
-from decoupled.errors import InputError
+from decoupled.errors import InputError, SimulationError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,6 +82,10 @@ class TwistingController(LeafSystem):
                 - p.nu * _signed_power(e1, p.position_exponent))
 
     def _calc_control(self, context, output):
-        x = self.estimated_state_port.Eval(context)
-        xd = self.desired_state_port.Eval(context)
-        output.SetAtIndex(0, self.control_law(x[0] - xd[0], x[1] - xd[1]))
+        x = self.estimated_state_port.EvalBasicVector(context)
+        xd = self.desired_state_port.EvalBasicVector(context)
+        u = self.control_law(x.GetAtIndex(0) - xd.GetAtIndex(0), x.GetAtIndex(1) - xd.GetAtIndex(1))
+        if not math.isfinite(u):
+            raise SimulationError(f"twisting control is {u} N·m at t = "
+                                  f"{context.get_time():.6g} s (the loop diverged)")
+        output.SetAtIndex(0, u)

@@ -1,0 +1,82 @@
+"""simulate(): the step budget, the configurations and the fileio checks it relies on."""
+
+import math
+
+import pytest
+
+from decoupled.errors import InputError, SimulationError
+from decoupled.fileio import atomic_path, check_output_path, make_folder
+from decoupled.scenarios import arm
+from decoupled.simulation import (default_simulator_config, fixed_step_config,
+                                  integrator_description, simulate)
+from decoupled.systems.friction import StribeckParameters, friction_from_scale
+
+
+def test_step_budget_stops_a_run_and_says_so():
+    with pytest.raises(SimulationError, match=r"gave up after 100 integrator steps at t = "):
+        simulate(controller=arm("2r").lqr, plant_inertia=0.4, max_steps=100)
+
+
+def test_budget_is_not_hit_by_a_paper_row():
+    r = simulate(controller=arm("2r").lqr, plant_inertia=0.4)
+    assert 0 < r.steps < 10_000
+
+
+def test_default_config_and_its_description():
+    config = default_simulator_config(accuracy=1e-5, max_step_size=5e-3)
+    assert integrator_description(config) == {
+        "scheme": "runge_kutta3", "accuracy": 1e-5, "max_step_size": 5e-3,
+        "error_control": True}
+    assert integrator_description(fixed_step_config(1e-4))["accuracy"] is None
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(accuracy=0.0), "accuracy must be in"), (dict(accuracy=math.nan), "accuracy must be in"),
+    (dict(max_step_size=-1.0), "maximum step must be positive"),
+])
+def test_default_config_rejects(kwargs, match):
+    with pytest.raises(InputError, match=match):
+        default_simulator_config(**kwargs)
+
+
+def test_friction_from_scale():
+    assert friction_from_scale(0.0) is None
+    assert friction_from_scale(30.0) == StribeckParameters().scaled(30.0)
+    for bad in (-1.0, math.inf, math.nan):
+        with pytest.raises(InputError, match="friction scale must be finite and non-negative"):
+            friction_from_scale(bad)
+
+
+def test_scalar_and_vector_friction_agree():
+    p = StribeckParameters().scaled(3.0)
+    for v in (-12.0, -1e-3, 0.0, 2e-4, 7.5, 40.0):
+        assert p.torque(v) == p.torque_at(v)
+        assert p.torque([v])[0] == pytest.approx(p.torque_at(v), rel=1e-15, abs=0)
+
+
+def test_output_path_checks(tmp_path):
+    assert check_output_path(tmp_path / "a.png", (".png",)) == tmp_path / "a.png"
+    with pytest.raises(InputError, match="must end in .png"):
+        check_output_path(tmp_path / "a.txt", (".png",))
+    with pytest.raises(InputError, match="does not exist"):
+        check_output_path(tmp_path / "missing" / "a.png")
+    with pytest.raises(InputError, match="it is a folder"):
+        check_output_path(tmp_path)
+    (tmp_path / "f").write_text("")
+    with pytest.raises(InputError, match="is not a folder"):
+        check_output_path(tmp_path / "f" / "a.png")
+    with pytest.raises(InputError, match="cannot create folder .*f/sub: Not a directory"):
+        make_folder(tmp_path / "f" / "sub")
+
+
+def test_atomic_path_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "out.json"
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+    with atomic_path(target) as tmp:
+        assert tmp.suffix == ".json" and tmp.name.startswith(".out.")
+        tmp.write_text("whole")
+    assert target.read_text() == "whole" and list(tmp_path.iterdir()) == [target]
