@@ -32,7 +32,7 @@ class LeadParameters:
         crossover: ωc (rad/s). With "paper" where the maximum lead sits;
             with "textbook" the loop's gain crossover.
         gain: K0 (N·m/rad), used by the "paper" rule only (Kc = √α K0).
-        rule: "paper" (REPRODUCTION.md) or "textbook" (true plant 1/(I s²)).
+        rule: "paper" (docs/REPRODUCTION.md) or "textbook" (true plant 1/(I s²)).
     """
 
     phase_lead_deg: float = 70.0

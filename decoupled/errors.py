@@ -1,4 +1,7 @@
-"""Errors that the command line reports as a one-line message with exit status 2.
+"""Errors that the command line reports as a one-line message.
+
+Bad input (:class:`InputError`, :class:`ModelError`) exits with status 2; a
+run that failed or diverged (:class:`SimulationError`) with status 1.
 
 Library code raises these (never a bare ``RuntimeError`` from deep inside Drake)
 so that a user sees what is wrong with their input, not a traceback.

@@ -1,7 +1,7 @@
 """The numbers printed in the seed paper, kept for comparison only.
 
 ``data/paper_tables.json`` is a verbatim copy of the paper's tables and
-parameters (see ``REPRODUCTION.md`` in the paper's folder for what they encode).
+parameters (``docs/REPRODUCTION.md`` says what they encode).
 The printed results are only ever the "paper" column next to "ours"; of the
 parameters, Table I is design input to the KR 16 models and the bang-bang
 stroke sizes their effort limits.

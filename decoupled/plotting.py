@@ -31,18 +31,30 @@ def _finish(ax, xlabel=True):
         ax.set_xlabel("time (s)")
 
 
-def tracking_figure(trace, *, title: str):
-    """Desired and actual angle (deg) above the tracking error θ − θd (mrad)."""
-    fig, (ax_angle, ax_error) = plt.subplots(
-        2, 1, figsize=(7, 5), sharex=True, height_ratios=(2, 1), constrained_layout=True)
+def _draw_tracking(ax_angle, ax_error, trace):
     ax_angle.plot(trace.time, trace.theta_desired * DEG, "k--", lw=1.2, label="desired θd")
     ax_angle.plot(trace.time, trace.theta * DEG, lw=1.4, alpha=0.85, label="actual θ")
     ax_angle.set_ylabel("joint angle (deg)")
-    ax_angle.set_title(title, fontsize=10)
     ax_angle.legend(loc="lower right")
     ax_error.plot(trace.time, trace.error * 1e3, color="tab:red", lw=1.2)
     ax_error.set_ylabel("θ − θd (mrad)")
     _finish(ax_angle, xlabel=False)
+
+
+def _draw_torque(ax, trace, ideal_torque):
+    if ideal_torque is not None:
+        ax.plot(trace.time, ideal_torque, "k--", lw=1.0, label="ideal I·θ̈d")
+    ax.plot(trace.time, trace.control, color="tab:green", lw=1.4, label="actuator τ")
+    ax.set_ylabel("torque (N·m)")
+    ax.legend(loc="upper right")
+
+
+def tracking_figure(trace, *, title: str):
+    """Desired and actual angle (deg) above the tracking error θ − θd (mrad)."""
+    fig, (ax_angle, ax_error) = plt.subplots(
+        2, 1, figsize=(7, 5), sharex=True, height_ratios=(2, 1), constrained_layout=True)
+    _draw_tracking(ax_angle, ax_error, trace)
+    ax_angle.set_title(title, fontsize=10)
     _finish(ax_error)
     return fig
 
@@ -50,12 +62,8 @@ def tracking_figure(trace, *, title: str):
 def torque_figure(trace, *, title: str, ideal_torque=None):
     """Actuator torque (N·m) and, if given, the ideal I·θ̈d at ``trace.time``."""
     fig, ax = plt.subplots(figsize=(7, 3.8), constrained_layout=True)
-    if ideal_torque is not None:
-        ax.plot(trace.time, ideal_torque, "k--", lw=1.0, label="ideal I·θ̈d")
-    ax.plot(trace.time, trace.control, color="tab:green", lw=1.4, label="actuator τ")
-    ax.set_ylabel("torque (N·m)")
+    _draw_torque(ax, trace, ideal_torque)
     ax.set_title(title, fontsize=10)
-    ax.legend(loc="upper right")
     _finish(ax)
     return fig
 
@@ -67,19 +75,9 @@ def plot_tracking(trace, *, title: str, path, ideal_torque=None):
     """
     fig, (ax_angle, ax_error, ax_torque) = plt.subplots(
         3, 1, figsize=(7, 7.5), sharex=True, constrained_layout=True)
-    ax_angle.plot(trace.time, trace.theta_desired * DEG, "k--", lw=1.2, label="desired θd")
-    ax_angle.plot(trace.time, trace.theta * DEG, lw=1.4, alpha=0.85, label="actual θ")
-    ax_angle.set_ylabel("joint angle (deg)")
-    ax_angle.legend(loc="lower right")
-    ax_angle.set_title(title)
-    ax_error.plot(trace.time, trace.error * 1e3, color="tab:red", lw=1.2)
-    ax_error.set_ylabel("θ − θd (mrad)")
-    if ideal_torque is not None:
-        ax_torque.plot(trace.time, ideal_torque, "k--", lw=1.0, label="ideal I·θ̈d")
-    ax_torque.plot(trace.time, trace.control, color="tab:green", lw=1.4, label="actuator τ")
-    ax_torque.set_ylabel("torque (N·m)")
-    ax_torque.legend(loc="upper right")
-    for ax in (ax_angle, ax_error):
-        _finish(ax, xlabel=False)
+    _draw_tracking(ax_angle, ax_error, trace)
+    ax_angle.set_title(title, fontsize=10)
+    _draw_torque(ax_torque, trace, ideal_torque)
+    _finish(ax_error, xlabel=False)
     _finish(ax_torque)
     save(fig, path)

@@ -1,7 +1,7 @@
 """The paper's experiments: each arm's joint, controller gains and conditions.
 
 Printed values come from the paper's text; the three it leaves out were
-recovered by fitting its tables (REPRODUCTION.md): the 3R lead gain K0, the
+recovered by fitting its tables (docs/REPRODUCTION.md): the 3R lead gain K0, the
 3R LQR weights, and friction's sign. Every study of one joint takes its
 controller parameters from an ``Arm`` here.
 """
@@ -23,7 +23,7 @@ from decoupled.systems.twisting import TwistingParameters
 PAPER_PROFILE = BangBangProfile(theta_0=0.0, theta_f=math.pi / 2, t_f=1.0)
 
 #: The sampling step h by which the paper's "ISE" column divides ∫e²dt:
-#: its ISE is Σe² over samples h apart (REPRODUCTION.md).
+#: its ISE is Σe² over samples h apart (docs/REPRODUCTION.md).
 PAPER_ISE_STEP = {"lead": 1e-5, "lqr": 1e-5, "twisting": 1e-5, "mrac": 1e-4}
 
 #: The phase lead angles of Tables II and III (deg).
@@ -70,7 +70,7 @@ ARMS = {
         design_inertia=0.4,          # Section 3.2: first link of the 2R arm.
         uncertain_inertia=0.5,       # Section 4.1: the real inertia.
         friction_scale=1.0,          # Section 4: ref. [36]'s coefficients.
-        # ωc = 89.44 rad/s and K0 = ωc²/I = 2×10⁴ N·m/rad (REPRODUCTION.md).
+        # ωc = 89.44 rad/s and K0 = ωc²/I = 2×10⁴ N·m/rad (docs/REPRODUCTION.md).
         lead=LeadParameters(phase_lead_deg=70.0, crossover=89.44, gain=2.0e4),
         lqr=LqrWeights(q_position=6.0e5, q_velocity=2.0e4, r=0.05),  # eq. (28)
         mrac=MracParameters(gamma=2.0, lam=50.0),

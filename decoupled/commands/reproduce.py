@@ -30,8 +30,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args) -> int:
     from decoupled.errors import InputError
     from decoupled.fileio import make_folder, write_text
-    from decoupled.reproduction.report import (build_report, build_tables, outside_tolerance,
-                                               to_json)
+    from decoupled.reproduction.report import (build_report, build_tables, compared_rows,
+                                               outside_tolerance, to_json)
     from decoupled.reproduction.runner import default_workers, plan, run_all
 
     start = time.perf_counter()
@@ -65,8 +65,7 @@ def run(args) -> int:
     write_text(out / "report.md", report)
 
     failing = outside_tolerance(document)
-    total = sum(len(entry["rows"]) for table, entry in document.items()
-                if table not in ("_about", "twisting_torque_deviation"))
+    total = compared_rows(document)
     say(f"wrote {out / 'tables.json'}, {out / 'report.md'}, {len(figures)} figures, "
         f"{len(diagrams)} diagram files")
     say(f"{total - len(failing)} of {total} rows within tolerance; "

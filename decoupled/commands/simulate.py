@@ -160,7 +160,7 @@ def _plot(result, profile, inertia, args):
     from decoupled.plotting import plot_tracking
 
     trace = result.trace
-    ideal = inertia * profile.sample(trace.time)[2]
+    ideal = profile.torque(inertia, trace.time)
     title = (f"{args.controller} on the {args.robot} joint: I = {inertia:g} kg·m², "
              f"design {result.parameters['design_inertia']:g} kg·m²")
     plot_tracking(trace, title=title, path=args.plot, ideal_torque=ideal)

@@ -46,7 +46,7 @@ def torque_deviation(trace, profile, inertia: float, friction=None) -> TorqueDev
     ``friction`` (StribeckParameters or None) adds τf(θ̇d) to the ideal torque.
     """
     t = trace.time
-    ideal = inertia * profile.sample(t)[2]
+    ideal = profile.torque(inertia, t)
     if friction is not None:
         ideal = ideal + friction.torque(trace.theta_dot_desired)
     difference = trace.control - ideal

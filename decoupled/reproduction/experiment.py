@@ -45,7 +45,7 @@ def main(*, name: str, description: str, tables=(), extras=(), figures=(), argv=
                    if t.kind == "row" and t.row.table == table]
         all_ok &= all(r["within_tolerance"] for r in records)
         print(f"\n{title} (ISE in the paper's convention, ∫e²dt / h; Joule N²·m²·s; MT N·m)")
-        print("\n".join(report._metric_table(records, header, fields)))
+        print("\n".join(report.metric_table(records, header, fields)))
     if "table5_friction" in tables:
         records = {t.key: {**results[t.key][1], "printed": t.row.printed}
                    for t in tasks if t.kind == "row"}

@@ -45,7 +45,7 @@ def draw_run_figures(trace, *, controller: str, robot: str, plant_inertia: float
     if friction_scale:
         conditions += f", friction × {friction_scale:g}"
     where = f"decoupled {robot.upper()} ({conditions})"
-    ideal = plant_inertia * PAPER_PROFILE.sample(trace.time)[2]
+    ideal = PAPER_PROFILE.torque(plant_inertia, trace.time)
     names = [figure_name(tracking_no, f"{controller}_{robot}_tracking"),
              figure_name(torque_no, f"{controller}_{robot}_torque")]
     save(tracking_figure(trace, title=f"Fig. {tracking_no}: {CONTROLLER_TITLES[controller]}, "

@@ -10,14 +10,10 @@ import dataclasses
 import math
 
 from decoupled import paper
-from decoupled.reproduction.rows import relative_difference
-from decoupled.scenarios import PAPER_PHASE_LEADS, arm
+from decoupled.reproduction.rows import percent, relative_difference
+from decoupled.scenarios import PAPER_PHASE_LEADS, PAPER_PROFILE, arm
 from decoupled.systems.lead import loop_margins
 from decoupled.systems.lqr import lqr_gain
-
-
-def _pct(x: float) -> str:
-    return f"{100 * x:+.2f} %"
 
 
 def lead_margins(robot: str) -> list[tuple[float, float, float]]:
@@ -44,11 +40,12 @@ def ise_convention(row_results: dict) -> str:
             "rad²·s and `ise_paper` = ise / h.")
 
 
-def lead_rule() -> str:
+def lead_rule(margins) -> str:
+    """``margins``: :func:`lead_margins` of the 2R designs."""
     a = arm("2r")
     design = a.lead.design(a.design_inertia)
     textbook_k0 = a.design_inertia * design.crossover**2
-    (phi6, w6, pm6), *_ = lead_margins("2r")
+    (phi6, w6, pm6), *_ = margins
     w70, pm70 = loop_margins(design, a.design_inertia)
     return (f"**The lead design solves the magnitude condition on the misprinted plant.** "
             f"Eq. (21) prints G(s) = I/s², while the plant is 1/(I s²). The paper's gain "
@@ -68,10 +65,10 @@ def friction_sign(row_results: dict, as_printed: dict) -> str:
     wrong = (as_printed["ise_paper"], as_printed["max_torque"])
     return (f"**Friction must oppose motion.** Eq. (29) prints I θ̈ = u + τf, which with τf of "
             f"eq. (30) pushes the joint along its motion. Table V's MRAC 2R row with −τf: ISE "
-            f"{ours[0]:.5g} ({_pct(relative_difference(ours[0], p['ise']))}), MT {ours[1]:.5g} N·m "
-            f"({_pct(relative_difference(ours[1], p['max_torque']))}); with the printed +τf: ISE "
-            f"{wrong[0]:.5g} ({_pct(relative_difference(wrong[0], p['ise']))}), MT {wrong[1]:.5g} N·m "
-            f"({_pct(relative_difference(wrong[1], p['max_torque']))}).")
+            f"{ours[0]:.5g} ({percent(relative_difference(ours[0], p['ise']))}), MT {ours[1]:.5g} N·m "
+            f"({percent(relative_difference(ours[1], p['max_torque']))}); with the printed +τf: ISE "
+            f"{wrong[0]:.5g} ({percent(relative_difference(wrong[0], p['ise']))}), MT {wrong[1]:.5g} N·m "
+            f"({percent(relative_difference(wrong[1], p['max_torque']))}).")
 
 
 def lqr_3r(row_results: dict) -> str:
@@ -79,13 +76,14 @@ def lqr_3r(row_results: dict) -> str:
     K = lqr_gain(a.lqr, a.design_inertia)
     printed_K = paper.parameters()["lqr_3r"]["K"]
     r = row_results["section3_lqr_3r/lqr"]
-    rms = math.sqrt(r["joule"] / 1.0)
+    t_f = PAPER_PROFILE.t_f
+    rms = math.sqrt(r["joule"] / t_f)
     return (f"**3R LQR: weights not printed, max torque misprinted.** Q = diag({a.lqr.q_position:g}, "
             f"{a.lqr.q_velocity:g}), R = {a.lqr.r:g} give K = [{K[0]:.6g}, {K[1]:.6g}] with Drake's "
             f"LQR at I = {a.design_inertia:g} kg·m², against the printed [{printed_K[0]:g}, "
             f"{printed_K[1]:g}]. The text prints the max torque as 3.64×10⁵ N·m; we get "
             f"{r['max_torque']:.4g} N·m, and the printed Joule value {r['printed']['joule']:g} N²·m²·s "
-            f"itself implies an RMS torque of √(J/tf) ≈ {math.sqrt(r['printed']['joule']):.4g} N·m "
+            f"itself implies an RMS torque of √(J/tf) ≈ {math.sqrt(r['printed']['joule'] / t_f):.4g} N·m "
             f"(ours {rms:.4g}), so 3.64×10² is meant. The 3R lead gain K0 = "
             f"{a.lead.gain:g} N·m/rad is not printed either; it reproduces Table III.")
 
@@ -124,8 +122,8 @@ def twisting_integrators(row_results: dict, extras: dict) -> list[str]:
         runs.append(("explicit Euler, fixed 1e-5 s", extras[f"twisting_euler_{key}"]))
         for label, r in runs:
             rows.append(f"| {robot} | {label} | {r['ise_paper']:.5g} | "
-                        f"{_pct(relative_difference(r['ise_paper'], printed['ise']))} | "
-                        f"{r['joule']:.6g} | {_pct(relative_difference(r['joule'], printed['joule']))} | "
+                        f"{percent(relative_difference(r['ise_paper'], printed['ise']))} | "
+                        f"{r['joule']:.6g} | {percent(relative_difference(r['joule'], printed['joule']))} | "
                         f"{r['max_torque']:.6g} | "
-                        f"{_pct(relative_difference(r['max_torque'], printed['max_torque']))} |")
+                        f"{percent(relative_difference(r['max_torque'], printed['max_torque']))} |")
     return rows

@@ -2,9 +2,8 @@
 
 A :class:`Row` names the table (the keys of the paper's ``tables.json``), the
 row's identifying fields, the joint and controller it simulates, the printed
-values, and how close ours must come (relative tolerances, per metric, as
-issue 4 sets them). The ISE comparison uses the paper's convention
-(∫e²dt / h, REPRODUCTION.md).
+values, and how close ours must come (relative tolerances, per metric). The
+ISE comparison uses the paper's convention (∫e²dt / h, docs/REPRODUCTION.md).
 """
 
 from __future__ import annotations
@@ -116,3 +115,20 @@ def all_rows() -> list[Row]:
 def relative_difference(ours: float, printed: float) -> float:
     """(ours − printed) / printed."""
     return (ours - printed) / printed
+
+
+def percent(fraction: float) -> str:
+    """A signed relative difference as text, e.g. "+1.96 %"."""
+    return f"{100 * fraction:+.2f} %"
+
+
+def tolerance_text() -> str:
+    """The tolerances of :data:`TOLERANCES`, in words."""
+    parts = []
+    for controller, tol in TOLERANCES.items():
+        if len(set(tol.values())) == 1:
+            parts.append(f"{controller} rows {100 * tol['ise']:g} %")
+        else:
+            parts.append(f"{controller} rows ISE {100 * tol['ise']:g} %, Joule "
+                         f"{100 * tol['joule']:g} %, MT {100 * tol['max_torque']:g} %")
+    return "; ".join(parts)

@@ -16,8 +16,9 @@ from pathlib import Path
 
 from decoupled.reproduction import figures
 from decoupled.reproduction.deviation import torque_deviation
-from decoupled.reproduction.rows import Row, all_rows
+from decoupled.reproduction.rows import Row, all_rows, table_rows
 from decoupled.scenarios import PAPER_PROFILE, arm
+from decoupled.systems.friction import friction_from_scale
 
 #: Rows whose run also draws the paper's figures for that controller and arm.
 FIGURE_ROWS = {
@@ -85,13 +86,23 @@ def _metrics(result) -> dict:
             "integrator": result.parameters["integrator"]}
 
 
-def _run_row(row: Row, figure_folder: Path) -> dict:
+def _simulate_row(row: Row, **options):
+    """``simulate`` on the joint, controller and conditions of ``row``."""
     from decoupled.simulation import simulate
 
+    return simulate(controller=row.controller_parameters(), plant_inertia=row.plant_inertia,
+                    design_inertia=row.design_inertia,
+                    friction=friction_from_scale(row.friction_scale), **options)
+
+
+def _table5_row(robot: str, controller: str) -> Row:
+    return next(r for r in table_rows()["table5_friction"]
+                if r.robot == robot and r.controller == controller)
+
+
+def _run_row(row: Row, figure_folder: Path) -> dict:
     draw = _draws_figures(row)
-    friction = arm(row.robot).friction if row.friction_scale else None
-    result = simulate(controller=row.controller_parameters(), plant_inertia=row.plant_inertia,
-                      design_inertia=row.design_inertia, friction=friction, record=draw)
+    result = _simulate_row(row, record=draw)
     out = _metrics(result)
     if draw:
         out["figures"] = figures.draw_run_figures(
@@ -101,9 +112,9 @@ def _run_row(row: Row, figure_folder: Path) -> dict:
         if row.controller == "twisting":
             deviation = torque_deviation(result.trace, PAPER_PROFILE, row.plant_inertia)
             with_friction = torque_deviation(result.trace, PAPER_PROFILE, row.plant_inertia,
-                                             friction=friction)
+                                             friction=friction_from_scale(row.friction_scale))
             out["deviation"] = {"value": deviation.value, "at_time": deviation.at_time,
-                                "ideal_torque": abs(row.plant_inertia * PAPER_PROFILE.acceleration),
+                                "ideal_torque": PAPER_PROFILE.ideal_torque(row.plant_inertia),
                                 "rise_times": deviation.rise_times,
                                 "value_ideal_with_friction": with_friction.value,
                                 "at_time_ideal_with_friction": with_friction.at_time}
@@ -113,8 +124,7 @@ def _run_row(row: Row, figure_folder: Path) -> dict:
 
 
 def _run_extra(spec: dict, figure_folder: Path) -> dict:
-    from decoupled.simulation import fixed_step_config, simulate
-    from pydrake.systems.analysis import SimulatorConfig
+    from decoupled.simulation import default_simulator_config, fixed_step_config, simulate
 
     what = spec["what"]
     if what == "lqr_2r_section3":
@@ -126,19 +136,12 @@ def _run_extra(spec: dict, figure_folder: Path) -> dict:
             design_inertia=a.design_inertia, friction_scale=0.0, folder=figure_folder)
         return out
     if what == "friction_as_printed":
-        a = arm("2r")
-        return _metrics(simulate(controller=a.mrac, plant_inertia=a.uncertain_inertia,
-                                 design_inertia=a.design_inertia, friction=a.friction,
-                                 friction_as_printed=True))
-    a = arm(spec["robot"])
+        return _metrics(_simulate_row(_table5_row("2r", "mrac"), friction_as_printed=True))
     if what == "twisting_fixed_step":
         config = fixed_step_config(spec["step"], spec["scheme"])
     else:
-        config = SimulatorConfig(integration_scheme="runge_kutta3", accuracy=spec["accuracy"],
-                                 max_step_size=1e-2, use_error_control=True)
-    return _metrics(simulate(controller=a.twisting, plant_inertia=a.uncertain_inertia,
-                             design_inertia=a.design_inertia, friction=a.friction,
-                             config=config))
+        config = default_simulator_config(accuracy=spec["accuracy"])
+    return _metrics(_simulate_row(_table5_row(spec["robot"], "twisting"), config=config))
 
 
 def run_task(task: Task, out_dir: Path) -> tuple[str, float, dict]:

@@ -52,6 +52,10 @@ class BangBangProfile:
         """|I·a| (N·m): the torque that moves ``inertia`` along the profile."""
         return abs(inertia * self.acceleration)
 
+    def torque(self, inertia: float, times) -> np.ndarray:
+        """I·θ̈d (N·m) at each of ``times`` (s): the ideal torque over time."""
+        return inertia * self.sample(times)[2]
+
     @property
     def switch_times(self) -> tuple[float, float]:
         """The instants where θ̈d jumps: tf/2 and tf (s)."""

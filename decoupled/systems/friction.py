@@ -5,7 +5,7 @@
 τf has the sign of the velocity; the joint plant subtracts it (I θ̈ = u - τf),
 so friction opposes motion. Eq. (29) prints ``+ τf``, which would push the
 joint along its motion; the paper's Table V is matched only with ``- τf``
-(see REPRODUCTION.md). sign(0) = 0, as in the paper's simulation.
+(see docs/REPRODUCTION.md). sign(0) = 0, as in the paper's simulation.
 """
 
 from __future__ import annotations

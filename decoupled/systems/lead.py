@@ -3,7 +3,7 @@
 Two design rules are offered; they differ in how the gain is chosen.
 
 * ``design_lead_paper(phase_lead_deg, crossover, gain)`` — the paper's rule
-  (REPRODUCTION.md): α = (1 − sin φm)/(1 + sin φm), T = 1/(ωc √α) places the
+  (docs/REPRODUCTION.md): α = (1 − sin φm)/(1 + sin φm), T = 1/(ωc √α) places the
   compensator's *maximum phase lead* φm at ωc, and Kc = √α · K0 with K0 given.
   The paper took K0 = ωc²/I = 2×10⁴ N·m/rad for the 2R arm, i.e. it solved the
   magnitude condition on its eq. (21), G(s) = I/s², although the plant is

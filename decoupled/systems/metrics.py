@@ -16,7 +16,7 @@ and is refined between samples by :func:`peak_magnitude`. A per-step Python
 callback would cost more than the rest of a step.
 
 The paper's "ISE" column is not ∫e²dt but ∫e²dt divided by a sampling step
-(REPRODUCTION.md); that conversion is made where the step is known, not here.
+(docs/REPRODUCTION.md); that conversion is made where the step is known, not here.
 """
 
 from __future__ import annotations
