@@ -43,6 +43,7 @@ if str(_TESTS) not in sys.path:
 import reference  # noqa: E402  (tests/reference.py: the independent reference)
 
 from decoupled.controllers import controller_name  # noqa: E402
+from decoupled.fileio import write_text  # noqa: E402
 from decoupled.scenarios import arm  # noqa: E402
 from decoupled.simulation import simulate  # noqa: E402
 
@@ -346,7 +347,7 @@ def main(argv=None) -> int:
         meta = {"repeats": args.repeats, "step_s": STEP, "python": sys.version.split()[0],
                 "machine": platform.machine(), "processor": platform.processor(),
                 "numpy": np.__version__}
-        args.json.write_text(json.dumps({"meta": meta, "rows": results}, indent=2))
+        write_text(args.json, json.dumps({"meta": meta, "rows": results}, indent=2))
     return 0
 
 

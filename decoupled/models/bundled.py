@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from decoupled.fileio import make_folder, write_text
 from decoupled.models import kr16, spatial_2r
 from decoupled.models.urdf_writer import to_urdf
 
@@ -42,11 +43,6 @@ def generated_urdf(name: str) -> str:
 
 def write_bundled(directory: Path | None = None) -> list[Path]:
     """Writes every bundled model into ``directory`` (default: ``urdf/``)."""
-    directory = Path(directory) if directory is not None else urdf_directory()
-    directory.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name in BUNDLED_MODELS:
-        path = directory / f"{name}.urdf"
-        path.write_text(generated_urdf(name), encoding="utf-8")
-        paths.append(path)
-    return paths
+    directory = make_folder(directory if directory is not None else urdf_directory())
+    return [write_text(directory / f"{name}.urdf", generated_urdf(name))
+            for name in BUNDLED_MODELS]

@@ -200,14 +200,19 @@ def paper_formula_inertias(table: TableI | None = None) -> tuple[float, float, f
     moments, r2 = m3 l2 / m2 without counterweights, I2* from (12) and
     I3* = Iy3 from (13). About 61.5, 57.7 and 2.25."""
     table = table or TableI.from_paper()
+    r2, moment = _paper_balance(table)
+    I2_star = table.Iy[1] + moment
+    I3_star = table.Iy[2]
+    return (table.Iz[0] + I2_star + I3_star, table.Iz[1] + moment, table.Iz[2])
+
+
+def _paper_balance(table: TableI) -> tuple[float, float]:
+    """The paper's gravity balance without counterweights: r2 = m3 l2 / m2 (m)
+    and the moment m3 l2² + m2 r2² (kg·m²) it adds about joint 2."""
     m2, m3 = table.m[1:]
     l2 = table.l[1]
     r2 = m3 * l2 / m2
-    I2_star = table.Iy[1] + m3 * l2**2 + m2 * r2**2
-    I3_star = table.Iy[2]
-    return (table.Iz[0] + I2_star + I3_star,
-            table.Iz[1] + m3 * l2**2 + m2 * r2**2,
-            table.Iz[2])
+    return r2, m3 * l2**2 + m2 * r2**2
 
 
 def paper_printed_redesign(table: TableI | None = None) -> tuple[RigidBody, RigidBody, RigidBody]:
@@ -218,8 +223,8 @@ def paper_printed_redesign(table: TableI | None = None) -> tuple[RigidBody, Rigi
     inequality); this exists to show that the toolkit rejects it."""
     table = table or TableI.from_paper()
     m2, m3 = table.m[1:]
-    r2 = m3 * table.l[1] / m2
-    I2_star = table.Iy[1] + m3 * table.l[1]**2 + m2 * r2**2
+    r2, moment = _paper_balance(table)
+    I2_star = table.Iy[1] + moment
     link_2 = RigidBody.from_principal(m2, (-r2, 0, 0), (I2_star, table.Iy[1], table.Iz[1]))
     link_3 = RigidBody.from_principal(m3, (0, 0, 0), (table.Iy[2], table.Iy[2], table.Iz[2]))
     return (table.link_body(0), link_2, link_3)
