@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 from decoupled.errors import DecoupledError
+from decoupled.fileio import make_folder, write_text
 from decoupled.validation import validate
 from decoupled.validation.gains import CONTROLLERS
 from decoupled.validation.plot import plot_validation
@@ -139,7 +140,11 @@ def _ratio(a: float, b: float) -> str:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        make_folder(args.out)
+    except DecoupledError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     validations, documents, ok = [], [], True
     for robot in args.robots:
         for controller in args.controllers:
@@ -165,8 +170,8 @@ def main(argv=None) -> int:
             documents.append(v.to_dict())
     if not validations:
         return 2
-    (args.out / "summary.json").write_text(json.dumps(documents, indent=2, allow_nan=False))
-    (args.out / "summary.md").write_text(markdown(validations))
+    write_text(args.out / "summary.json", json.dumps(documents, indent=2, allow_nan=False))
+    write_text(args.out / "summary.md", markdown(validations))
     print(f"wrote {args.out / 'summary.md'} and {args.out / 'summary.json'}")
     return 0 if ok else 1
 

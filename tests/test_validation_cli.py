@@ -108,3 +108,38 @@ def test_unknown_choices_are_exit_2(capsys, argv):
         main(["validate", *argv])
     assert e.value.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name, message", [
+    ("x.foo", "the file name must end in .png, .svg, .pdf"),
+    ("missing/x.png", "does not exist"),
+    ("a_file/x.png", "is not a folder"),
+    ("a_folder", "it is a folder"),
+])
+def test_a_bad_plot_path_is_exit_2_before_the_run(capsys, monkeypatch, tmp_path, name,
+                                                  message):
+    import decoupled.validation.compare as compare
+
+    def no_run(**kwargs):
+        raise AssertionError("the run started before the plot path was checked")
+
+    monkeypatch.setattr(compare, "validate", no_run)
+    (tmp_path / "a_file").write_text("not a folder")
+    (tmp_path / "a_folder.png").mkdir()
+    path = tmp_path / ("a_folder.png" if name == "a_folder" else name)
+    assert main(["validate", "--robot", "2r", "--plot", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("decoupled validate: error: cannot write ") and message in err
+    assert err.count("\n") == 1
+    assert not (tmp_path / "x.foo").exists()
+
+
+def test_plot_validation_checks_its_path_before_drawing(tmp_path):
+    from decoupled.errors import InputError
+    from decoupled.validation.plot import plot_validation
+
+    # The validation is never looked at: the path is refused first.
+    with pytest.raises(InputError, match="the file name must end in"):
+        plot_validation(None, tmp_path / "figure.txt")
+    with pytest.raises(InputError, match="does not exist"):
+        plot_validation(None, tmp_path / "missing" / "figure.png")

@@ -57,15 +57,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help="allowed relative difference between the redesigned arm and "
                         f"its prediction (default {DEFAULT_TOLERANCE:g})")
     parser.add_argument("--plot", metavar="FILE",
-                        help="write a figure of each actuator's tracking error and torque")
+                        help="write a figure of each actuator's tracking error and torque "
+                        "(.png, .svg or .pdf)")
     parser.add_argument("--json", action="store_true",
                         help="print one JSON object instead of tables")
     return parser
 
 
 def run(args) -> int:
+    from decoupled.fileio import FIGURE_SUFFIXES, check_output_path
     from decoupled.validation.compare import validate
 
+    if args.plot:  # before the run, which takes seconds
+        check_output_path(args.plot, FIGURE_SUFFIXES)
     targets = None if args.targets is None else [math.radians(t) for t in args.targets]
     validation = validate(robot=args.robot, controller=args.controller, targets=targets,
                           duration=args.duration, horizon=args.horizon,

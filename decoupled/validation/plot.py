@@ -15,21 +15,22 @@ from pathlib import Path
 
 import numpy as np
 
-from decoupled.errors import InputError
+from decoupled.fileio import FIGURE_SUFFIXES, check_output_path
 
 
 def plot_validation(validation, path) -> Path:
-    """Writes the figure to ``path`` (format from its suffix, e.g. .png) and
+    """Writes the figure to ``path`` (.png, .svg or .pdf; atomically) and
     returns the path. The predictions need traces: run
-    :func:`~decoupled.validation.compare.validate` with ``record=True``."""
-    import matplotlib
+    :func:`~decoupled.validation.compare.validate` with ``record=True``.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Raises InputError, before drawing anything, if ``path`` cannot be written
+    (see :func:`decoupled.fileio.check_output_path`).
+    """
+    path = check_output_path(path, FIGURE_SUFFIXES)
+    # Imported here so that importing this module does not load matplotlib;
+    # decoupled.plotting selects the Agg backend before pyplot is imported.
+    from decoupled.plotting import plt, save
 
-    path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise InputError(f"cannot write the figure: directory {path.parent} does not exist")
     v = validation
     n = len(v.decoupled.joints)
     fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6.0), squeeze=False, sharex=True)
@@ -65,6 +66,5 @@ def plot_validation(validation, path) -> Path:
     fig.suptitle(f"{v.robot}, {v.controller}: φ 0 → ({targets}) deg in "
                  f"{v.decoupled_reference.duration:g} s, gravity on", fontsize=11)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path, dpi=120)
     return path
