@@ -42,7 +42,8 @@ from decoupled.controllers import build_controller
 from decoupled.decoupling import check_decoupling
 from decoupled.errors import InputError, ModelError, SimulationError
 from decoupled.models.loading import load_model
-from decoupled.simulation import SimulationResult, default_simulator_config, simulate
+from decoupled.simulation import (SimulationResult, default_simulator_config,
+                                  integrator_description, simulate)
 from decoupled.systems.friction import StribeckParameters
 from decoupled.validation.arm_diagram import as_model
 from decoupled.validation.arm_loop import build_arm_loop
@@ -106,9 +107,10 @@ class ComputedTorqueResult:
     per_joint_evaluation: EvaluationTime
 
     def to_dict(self, per_joint_run: ArmResult) -> dict:
+        """The run's :meth:`ArmResult.to_dict`, the gains, the evaluation
+        times and both simulations' cost."""
         return {
-            "model": self.run.model,
-            "joints": [j.to_dict() for j in self.run.joints],
+            **self.run.to_dict(),
             "kp": list(self.kp), "kd": list(self.kd),
             "gain_rule": "critically damped, kp = w^2, kd = 2 w, w = sqrt(K1/I) of the "
                          "paper's LQR at each actuator's nominal inertia",
@@ -116,10 +118,8 @@ class ComputedTorqueResult:
             "per_joint_evaluation_us": self.per_joint_evaluation.to_dict(),
             "evaluation_ratio": self.evaluation.net / self.per_joint_evaluation.net
             if self.per_joint_evaluation.net > 0 else None,
-            "failure": self.run.failure,
             "simulation": {"computed_torque": _run_cost(self.run),
                            "per_joint_on_redesigned_arm": _run_cost(per_joint_run)},
-            "warnings": list(self.run.warnings),
         }
 
 
@@ -179,8 +179,10 @@ class Validation:
 
     def to_dict(self) -> dict:
         def predictions(results, names):
-            return [{"joint": n, "ise": r.ise, "joule": r.joule, "max_torque": r.max_torque,
-                     "final_error": r.final_error, "plant_inertia": r.parameters["plant_inertia"]}
+            return [{"joint": n, **{k: json_number(v) for k, v in (
+                        ("ise", r.ise), ("joule", r.joule), ("max_torque", r.max_torque),
+                        ("final_error", r.final_error))},
+                     "plant_inertia": r.parameters["plant_inertia"]}
                     for n, r in zip(names, results)]
 
         coupled_vs_decoupled = []
@@ -207,7 +209,7 @@ class Validation:
             "failures": {"coupled": self.coupled.failure,
                          "computed_torque": (self.computed_torque.run.failure
                                              if self.computed_torque is not None else None)},
-            "largest_difference": self.largest_difference,
+            "largest_difference": json_number(self.largest_difference),
             "tolerance": self.tolerance,
             "difference_floors": {"decoupled": self.floors, "coupled": self.coupled_floors},
             "reference_dynamics": self.reference_dynamics,
@@ -217,12 +219,8 @@ class Validation:
             "references": {"decoupled": self.decoupled_reference.to_dict(),
                            "coupled": self.coupled_reference.to_dict()},
             "parameters": self.settings,
-            "runs": {name: {**_run_cost(run), "actuation_peaks": list(run.actuation_peaks),
-                            "effort_limits": [x if math.isfinite(x) else None
-                                              for x in run.effort_limits],
-                            "warnings": list(run.warnings)}
-                     for name, run in (("decoupled", self.decoupled),
-                                       ("coupled", self.coupled))},
+            "runs": {"decoupled": self.decoupled.to_dict(),
+                     "coupled": self.coupled.to_dict()},
             "computed_torque": (self.computed_torque.to_dict(self.decoupled)
                                 if self.computed_torque is not None else None),
         }
@@ -445,10 +443,7 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
                 "friction_scale": float(friction_scale or 0.0),
                 "friction": None if friction is None else dataclasses.asdict(friction),
                 "enforce_effort_limits": bool(enforce_effort_limits),
-                "integrator": {"scheme": config.integration_scheme,
-                               "accuracy": config.accuracy if config.use_error_control
-                               else None, "max_step_size": config.max_step_size,
-                               "error_control": config.use_error_control},
+                "integrator": integrator_description(config),
                 "design_inertias": {"decoupled": list(d_design.inertias),
                                     "coupled_at_nominal_configuration": list(c_design.inertias)}}
     return Validation(

@@ -40,6 +40,7 @@ from decoupled.scenarios import Arm
 from decoupled.systems.joint_plant import check_inertia
 from decoupled.systems.mrac import MracParameters
 from decoupled.systems.twisting import TwistingParameters
+from decoupled.validation.run import json_number
 
 CONTROLLERS = ("lead", "lqr", "mrac", "twisting")
 
@@ -78,9 +79,9 @@ def actuator_controllers(arm: Arm, controller: str, inertias) -> tuple[Controlle
 def describe(parameters: ControllerParameters) -> dict:
     """The parameters as a JSON-ready dict, with the controller's name."""
     out = {"controller": controller_name(parameters)}
-    out.update({f.name: getattr(parameters, f.name) for f in dataclasses.fields(parameters)})
-    return {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
-            for k, v in out.items()}
+    out.update({f.name: json_number(getattr(parameters, f.name))
+                for f in dataclasses.fields(parameters)})
+    return out
 
 
 __all__ = ["CONTROLLERS", "actuator_controllers", "describe", "redesign"]

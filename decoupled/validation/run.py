@@ -15,16 +15,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 
 import numpy as np
-from pydrake.systems.analysis import (ApplySimulatorConfig, Simulator, SimulatorConfig,
-                                      SimulatorStatus)
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from decoupled.errors import InputError, SimulationError
-from decoupled.simulation import default_simulator_config
+from decoupled.simulation import advance, default_simulator_config, integrator_description
 
 _LOGGED = ("plant_state", "actuator_state", "desired_state", "control", "actuation")
 
@@ -137,19 +135,15 @@ class ArmResult:
                 "steps": self.steps, "derivative_evaluations": self.derivative_evaluations,
                 "wall_time": json_number(self.wall_time),
                 "actuation_peaks": list(self.actuation_peaks),
-                "effort_limits": [x if math.isfinite(x) else None for x in self.effort_limits],
+                "effort_limits": [json_number(x) for x in self.effort_limits],
                 "warnings": list(self.warnings), "parameters": self.parameters}
 
 
-def integrator_description(config: SimulatorConfig) -> dict:
-    return {"scheme": config.integration_scheme,
-            "accuracy": config.accuracy if config.use_error_control else None,
-            "max_step_size": config.max_step_size,
-            "error_control": config.use_error_control}
-
-
 DEFAULT_MAX_STEPS = 200_000
-"""Step budget of one run; a loop that needs more is reported, not waited for."""
+"""Step budget of one arm run; a loop that needs more is reported, not waited
+for. A tenth of the one-joint budget
+(:data:`decoupled.simulation.DEFAULT_MAX_STEPS`): a step of the multibody loop
+costs several times one of a joint loop."""
 
 
 def simulate_arm(*, loop, horizon: float | None = None,
@@ -169,8 +163,10 @@ def simulate_arm(*, loop, horizon: float | None = None,
 
     Raises:
         InputError: on a non-positive horizon.
-        SimulationError: if the integrator fails, the loop diverges or it
-            needs more than ``max_steps`` steps.
+        SimulationError: if the integrator fails (also a step below
+            :data:`decoupled.simulation.MINIMUM_STEP`), the loop diverges or it
+            needs more than ``max_steps`` steps (see
+            :func:`decoupled.simulation.advance`).
     """
     reference = loop.reference
     horizon = reference.duration if horizon is None else float(horizon)
@@ -188,28 +184,15 @@ def simulate_arm(*, loop, horizon: float | None = None,
     loop.set_initial_state(context)
     loop_context = loop.GetMyContextFromRoot(context)
     integrator = simulator.get_integrator()
-
-    def monitor(root_context):
-        if integrator.get_num_steps_taken() > max_steps:
-            return EventStatus.ReachedTermination(diagram, "step budget exhausted")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
-    start = time.perf_counter()
     try:
-        simulator.Initialize()
-        status = simulator.AdvanceTo(horizon)
-    except (RuntimeError, OverflowError, ValueError) as e:
+        wall_time = advance(simulator, horizon, max_steps=max_steps,
+                            what=f"{loop.model.name}: the closed loop")
+    except SimulationError as e:
+        if integrator.get_num_steps_taken() <= max_steps:
+            raise
         raise SimulationError(
-            f"{loop.model.name}: simulation failed at t = {context.get_time():.6g} s "
-            f"(the loop probably diverged): {e}") from None
-    wall_time = time.perf_counter() - start
-    if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-        raise SimulationError(
-            f"{loop.model.name}: gave up after {max_steps} integrator steps at "
-            f"t = {context.get_time():.4g} s of {horizon:g} s ({wall_time:.1f} s of wall "
-            "time); the loop is probably saturated or nearly unstable (see "
-            "enforce_effort_limits) — raise max_steps to wait longer")
+            f"{e}; a saturated loop does this too (see enforce_effort_limits); raise "
+            "max_steps to wait longer") from None
 
     names = tuple(reference.names)
     n = len(names)
