@@ -44,7 +44,7 @@ from decoupled.errors import InputError, ModelError, SimulationError
 from decoupled.models.loading import load_model
 from decoupled.simulation import (SimulationResult, default_simulator_config,
                                   integrator_description, simulate)
-from decoupled.systems.friction import StribeckParameters
+from decoupled.systems.friction import StribeckParameters, friction_from_scale
 from decoupled.validation.arm_diagram import as_model
 from decoupled.validation.arm_loop import build_arm_loop
 from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gains
@@ -250,17 +250,17 @@ def _floors(reference: ArmReference, inertias, horizon: float, accuracy: float) 
             "max_torque": [r * s for s in scales]}
 
 
-def friction_parameters(scale: float) -> StribeckParameters | None:
-    """The paper's 2R Stribeck friction times ``scale`` (0 or None: none)."""
+def friction_parameters(scale) -> StribeckParameters | None:
+    """Every actuator's friction for a validation: the paper's 2R Stribeck
+    coefficients times ``scale`` (:func:`~decoupled.systems.friction.friction_from_scale`;
+    0 or None: none)."""
     if scale is None:
         return None
     try:
         scale = float(scale)
     except (TypeError, ValueError):
         raise InputError(f"friction scale must be a number, got {scale!r}") from None
-    if not (math.isfinite(scale) and scale >= 0):
-        raise InputError(f"friction scale must be finite and non-negative, got {scale}")
-    return None if scale == 0 else StribeckParameters().scaled(scale)
+    return friction_from_scale(scale)
 
 
 def _predict(design: ArmDesign, reference: ArmReference, friction, horizon, config,
