@@ -206,3 +206,11 @@ def test_effort_limits_are_lifted_by_default_and_reported(tmp_path):
                                                      enforce_effort_limits=True))
     assert any("Drake clamped" in w for w in clamped.warnings)
     assert clamped.joints[0].ise > 10 * run.joints[0].ise  # 1 N·m cannot follow the move
+
+
+def test_torque_scales_are_the_ideal_torques_or_one():
+    model = load_model("2r_decoupled")
+    reference = arm_reference(model.actuator_map, model.joint_limits, targets=[0.5, 0.0])
+    a = BangBangProfile(0.0, 0.5, 1.0).acceleration
+    # An actuator that does not move has no ideal torque; 1 N·m stands in.
+    assert reference.torque_scales([0.4, 0.2]) == (pytest.approx(0.4 * a), 1.0)

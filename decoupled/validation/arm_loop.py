@@ -116,18 +116,11 @@ def build_arm_loop(model, design: ArmDesign, reference: ArmReference, *,
     """The loop with each actuator's controller built from ``design``."""
     model = as_model(model)
     controllers = [build_controller(p, i) for p, i in zip(design.parameters, design.inertias)]
-    scales = [_torque_scale(i, profile.acceleration)
-              for i, profile in zip(design.inertias, reference.profiles)]
-    loop = ArmLoop(model, controllers, reference, friction=friction, torque_scales=scales,
+    loop = ArmLoop(model, controllers, reference, friction=friction,
+                   torque_scales=reference.torque_scales(design.inertias),
                    enforce_effort_limits=enforce_effort_limits)
     loop.design = design
     return loop
-
-
-def _torque_scale(inertia: float, acceleration: float) -> float:
-    """I·|a|, the ideal bang-bang torque, as JointLoop uses (1 N·m if zero)."""
-    scale = abs(inertia * acceleration)
-    return scale if scale > 0 else 1.0
 
 
 def build_decoupled_loop(model, controller="lqr", *, arm=None, targets=None, initial=None,

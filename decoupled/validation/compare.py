@@ -244,7 +244,7 @@ def _floors(reference: ArmReference, inertias, horizon: float, accuracy: float) 
     r = RESOLUTION * accuracy
     profiles = reference.profiles
     spans = [abs(p.theta_f - p.theta_0) or 1.0 for p in profiles]
-    scales = [abs(i * p.acceleration) or 1.0 for i, p in zip(inertias, profiles)]
+    scales = reference.torque_scales(inertias)
     return {"ise": [(r * span) ** 2 * horizon for span in spans],
             "joule": [(r * s) ** 2 * horizon for s in scales],
             "max_torque": [r * s for s in scales]}
@@ -287,9 +287,9 @@ def _computed_torque(coupled_path, arm, reference: ArmReference, inertias, frict
                      max_steps: int) -> tuple:
     kp, kd = default_gains(arm, inertias)
     control_model = load_model(coupled_path)
-    scales = [abs(i * p.acceleration) or 1.0 for i, p in zip(inertias, reference.profiles)]
     loop = ComputedTorqueLoop(load_model(coupled_path), control_model, reference, kp=kp,
-                              kd=kd, friction=friction, torque_scales=scales,
+                              kd=kd, friction=friction,
+                              torque_scales=reference.torque_scales(inertias),
                               enforce_effort_limits=enforce_effort_limits)
     try:
         run = simulate_arm(loop=loop, horizon=horizon, config=config, max_steps=max_steps)

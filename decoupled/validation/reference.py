@@ -49,6 +49,14 @@ class ArmReference:
         return tuple(BangBangProfile(theta_0=a, theta_f=b, t_f=self.duration)
                      for a, b in zip(self.initial, self.targets))
 
+    def torque_scales(self, inertias) -> tuple[float, ...]:
+        """Per actuator, the ideal torque |I·a| (N·m) of moving ``inertias``
+        (kg·m²) along the profile, or 1 N·m where it is zero (an actuator that
+        does not move): the torque that counts as one for error control of
+        the Joule integral and in the difference floors, as in
+        :class:`decoupled.loop.JointLoop`."""
+        return tuple(p.ideal_torque(i) or 1.0 for i, p in zip(inertias, self.profiles))
+
     @property
     def peak_speeds(self) -> np.ndarray:
         """max |φ̇d| per actuator, 2 |φf − φ0| / tf (rad/s)."""
