@@ -28,10 +28,10 @@ import sys
 import time
 from pathlib import Path
 
+from decoupled.controllers import CONTROLLERS
 from decoupled.errors import DecoupledError
 from decoupled.fileio import make_folder, write_text
 from decoupled.validation import validate
-from decoupled.validation.gains import CONTROLLERS
 from decoupled.validation.plot import plot_validation
 
 PAPER_FRICTION = {"2r": 1.0, "kr16": 30.0}

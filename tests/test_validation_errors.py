@@ -204,3 +204,18 @@ def test_a_failing_original_arm_is_recorded_not_raised(monkeypatch, tmp_path):
     assert "(run failed)" in text and "original: the run failed: 2r_coupled" in text
     from decoupled.validation.plot import plot_validation
     assert plot_validation(v, tmp_path / "failed.png").stat().st_size > 0
+
+
+def test_a_controller_without_the_loop_ports_is_refused():
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from decoupled.validation import ArmLoop
+    from decoupled.validation.reference import arm_reference
+
+    model = load_model("2r_decoupled")
+    reference = arm_reference(model.actuator_map, model.joint_limits)
+    source = ConstantVectorSource([0.0])
+    source.set_name("constant")
+    with pytest.raises(InputError, match="controller 'constant' has no input port "
+                                         "'estimated_state'"):
+        ArmLoop(model, [source, source], reference)

@@ -16,8 +16,8 @@ import argparse
 import json
 import math
 
+from decoupled.controllers import CONTROLLERS
 from decoupled.validation.compare import DEFAULT_TOLERANCE, METRICS, ROBOTS
-from decoupled.validation.gains import CONTROLLERS
 
 _UNITS = {"ise": "rad²·s", "joule": "N²·m²·s", "max_torque": "N·m"}
 _HEADERS = {"ise": "ISE", "joule": "Joule", "max_torque": "max |τ|"}

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pydrake.systems.framework import DiagramBuilder, System
 from pydrake.systems.primitives import Multiplexer
 
-from decoupled.controllers import build_controller
+from decoupled.controllers import build_controller, check_controller_ports
 from decoupled.decoupling import check_decoupling
 from decoupled.errors import InputError, ModelError
 from decoupled.models.loading import LoadedModel
@@ -30,9 +30,6 @@ from decoupled.validation.arm_diagram import ArmDiagram, as_model
 from decoupled.validation.design import ArmDesign, design_controllers
 from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_reference
 from decoupled.validation.wiring import wire_arm
-
-_REQUIRED_PORTS = ("estimated_state", "desired_state")
-
 
 class ArmLoop(ArmDiagram):
     """Per-actuator controllers on a continuous ``MultibodyPlant``.
@@ -75,13 +72,7 @@ class ArmLoop(ArmDiagram):
         if len(controllers) != n:
             raise InputError(f"{len(controllers)} controllers for {n} actuators")
         for controller in controllers:
-            for name in _REQUIRED_PORTS:
-                if not controller.HasInputPort(name):
-                    raise InputError(f"controller {controller.get_name()!r} has no input "
-                                     f"port {name!r}")
-            if not controller.HasOutputPort("control"):
-                raise InputError(f"controller {controller.get_name()!r} has no output "
-                                 "port 'control'")
+            check_controller_ports(controller)
         builder = DiagramBuilder()
         wiring = wire_arm(builder, model, reference, friction=friction,
                           torque_scales=torque_scales,

@@ -38,7 +38,7 @@ import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.controllers import InverseDynamicsController
 
-from decoupled.controllers import build_controller
+from decoupled.controllers import CONTROLLERS, build_controller
 from decoupled.decoupling import check_decoupling
 from decoupled.errors import InputError, ModelError, SimulationError
 from decoupled.models.loading import load_model
@@ -50,7 +50,6 @@ from decoupled.validation.arm_loop import build_arm_loop
 from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gains
 from decoupled.validation.design import ArmDesign, design_controllers, resolve_arm
 from decoupled.validation.dynamics import reference_torques
-from decoupled.validation.gains import CONTROLLERS
 from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_reference
 from decoupled.validation.run import DEFAULT_MAX_STEPS, ArmResult, json_number, simulate_arm
 from decoupled.validation.timing import (DEFAULT_SAMPLES, EvaluationTime, evaluation_time,
@@ -376,6 +375,8 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
             failure of the original arm's or the computed-torque run is
             recorded in its ArmResult (``failure``) instead.
     """
+    # The one check of the name on this path, before any model is loaded (the
+    # designs then take the paper's parameters through Arm.controller).
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller {controller!r}; choose {', '.join(CONTROLLERS)}")
     arm = resolve_arm(arm)

@@ -35,14 +35,9 @@ import dataclasses
 import math
 
 from decoupled.controllers import ControllerParameters, controller_name
-from decoupled.errors import InputError
 from decoupled.scenarios import Arm
 from decoupled.systems.joint_plant import check_inertia
-from decoupled.systems.mrac import MracParameters
-from decoupled.systems.twisting import TwistingParameters
 from decoupled.validation.run import json_number
-
-CONTROLLERS = ("lead", "lqr", "mrac", "twisting")
 
 
 def redesign(parameters: ControllerParameters, *, reference_inertia: float,
@@ -60,17 +55,18 @@ def redesign(parameters: ControllerParameters, *, reference_inertia: float,
             return parameters
         return dataclasses.replace(parameters, gain=parameters.gain * ratio)
     if name == "mrac":
-        return MracParameters(gamma=parameters.gamma * ratio, lam=parameters.lam)
+        return dataclasses.replace(parameters, gamma=parameters.gamma * ratio)
     if name == "twisting":
-        return TwistingParameters(mu=parameters.mu * ratio, nu=parameters.nu * ratio,
-                                  epsilon=parameters.epsilon)
+        return dataclasses.replace(parameters, mu=parameters.mu * ratio,
+                                   nu=parameters.nu * ratio)
     return parameters  # LQR: the same weights; the gain is solved at the inertia.
 
 
 def actuator_controllers(arm: Arm, controller: str, inertias) -> tuple[ControllerParameters, ...]:
-    """The paper's ``controller`` for ``arm``, redesigned for each of ``inertias`` (kg·m²)."""
-    if controller not in CONTROLLERS:
-        raise InputError(f"unknown controller {controller!r}; choose {', '.join(CONTROLLERS)}")
+    """The paper's ``controller`` for ``arm``, redesigned for each of ``inertias`` (kg·m²).
+
+    An unknown name is refused by :meth:`decoupled.scenarios.Arm.controller`.
+    """
     parameters = arm.controller(controller)
     return tuple(redesign(parameters, reference_inertia=arm.design_inertia, inertia=float(i))
                  for i in inertias)
@@ -84,4 +80,4 @@ def describe(parameters: ControllerParameters) -> dict:
     return out
 
 
-__all__ = ["CONTROLLERS", "actuator_controllers", "describe", "redesign"]
+__all__ = ["actuator_controllers", "describe", "redesign"]
