@@ -60,16 +60,6 @@ class ArmDiagram(Diagram):
         return self._reference
 
     @property
-    def Cq(self) -> np.ndarray:
-        """φ = Cq q."""
-        return self._wiring.Cq
-
-    @property
-    def Cv(self) -> np.ndarray:
-        """φ̇ = Cv v."""
-        return self._wiring.Cv
-
-    @property
     def B(self) -> np.ndarray:
         """Plant actuation u = B τφ."""
         return self._wiring.B

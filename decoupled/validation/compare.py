@@ -54,7 +54,7 @@ from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_r
 from decoupled.validation.run import DEFAULT_MAX_STEPS, ArmResult, json_number, simulate_arm
 from decoupled.validation.timing import (DEFAULT_SAMPLES, EvaluationTime, evaluation_time,
                                          per_joint_evaluation_time)
-from decoupled.validation.wiring import coordinate_matrices
+from decoupled.validation.wiring import coordinate_matrix
 
 METRICS = ("ise", "joule", "max_torque")
 DEFAULT_TOLERANCE = 0.01
@@ -298,16 +298,16 @@ def _computed_torque(coupled_path, arm, reference: ArmReference, inertias, frict
     timing_model = load_model(coupled_path)
     n = timing_model.plant.num_velocities()
     controller = InverseDynamicsController(timing_model.plant, kp, np.zeros(n), kd, True)
-    Cq, Cv = coordinate_matrices(timing_model.plant, timing_model.actuator_map)
+    C = coordinate_matrix(timing_model.plant, timing_model.actuator_map)
     rows = _timing_inputs(reference)
     phi = np.array([r["desired_state"][0] for r in rows])
     phi_dot = np.array([r["desired_state"][1] for r in rows])
     acc = np.array([r["desired_acceleration"][0] for r in rows])
-    desired = np.concatenate([np.linalg.solve(Cq, phi), np.linalg.solve(Cv, phi_dot)])
+    desired = np.concatenate([np.linalg.solve(C, phi), np.linalg.solve(C, phi_dot)])
     ct_time = evaluation_time(
         controller, output="generalized_force",
         inputs={"estimated_state": desired + 1e-3, "desired_state": desired,
-                "desired_acceleration": np.linalg.solve(Cv, acc)},
+                "desired_acceleration": np.linalg.solve(C, acc)},
         vary="estimated_state", perturbation=np.full(desired.size, 1e-3), samples=samples)
     return run, kp, kd, ct_time
 

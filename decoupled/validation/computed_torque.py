@@ -85,13 +85,12 @@ class ComputedTorqueLoop(ArmDiagram):
         except RuntimeError as e:
             raise InputError(f"computed torque on '{model.name}': {e}") from None
         builder.AddNamedSystem("inverse_dynamics_controller", controller)
-        Cq_inv, Cv_inv = np.linalg.inv(wiring.Cq), np.linalg.inv(wiring.Cv)
-        k = len(reference.names)
+        C_inv = np.linalg.inv(wiring.C)  # q = C⁻¹ φ, v = C⁻¹ φ̇, τφ = C⁻ᵀ τq
+        zero = np.zeros_like(C_inv)
         to_joints = builder.AddNamedSystem("desired_joint_state", MatrixGain(
-            np.block([[Cq_inv, np.zeros((Cq_inv.shape[0], k))],
-                      [np.zeros((Cv_inv.shape[0], k)), Cv_inv]])))
-        to_joint_acc = builder.AddNamedSystem("desired_joint_acceleration", MatrixGain(Cv_inv))
-        to_actuators = builder.AddNamedSystem("actuator_torques", MatrixGain(Cv_inv.T))
+            np.block([[C_inv, zero], [zero, C_inv]])))
+        to_joint_acc = builder.AddNamedSystem("desired_joint_acceleration", MatrixGain(C_inv))
+        to_actuators = builder.AddNamedSystem("actuator_torques", MatrixGain(C_inv.T))
         builder.Connect(wiring.reference.desired_state_port, to_joints.get_input_port())
         builder.Connect(wiring.reference.desired_acceleration_port,
                         to_joint_acc.get_input_port())

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from decoupled.validation.reference import ArmReference
-from decoupled.validation.wiring import coordinate_matrices
+from decoupled.validation.wiring import coordinate_matrix
 
 TERMS = ("model", "inertia_coupling", "velocity", "gravity", "total", "deviation")
 
@@ -34,9 +34,8 @@ def reference_torques(model, reference: ArmReference, inertias, *,
     ``velocity`` (Coriolis and centrifugal), ``gravity``, ``total`` (the
     inverse-dynamics torque) and ``deviation`` (total − model)."""
     plant = model.plant
-    Cq, Cv = coordinate_matrices(plant, model.actuator_map)
-    Cq_inv, Cv_inv = np.linalg.inv(Cq), np.linalg.inv(Cv)
-    to_actuators = Cv_inv.T
+    C_inv = np.linalg.inv(coordinate_matrix(plant, model.actuator_map))
+    to_actuators = C_inv.T
     inertias = np.asarray(inertias, dtype=float)
     times = np.linspace(0.0, reference.duration, int(samples))
     profiles = reference.profiles
@@ -45,9 +44,9 @@ def reference_torques(model, reference: ArmReference, inertias, *,
     peaks = {term: np.zeros(len(profiles)) for term in TERMS}
     for k in range(times.size):
         phi, phi_dot, phi_ddot = paths[:, 0, k], paths[:, 1, k], paths[:, 2, k]
-        plant.SetPositions(context, Cq_inv @ phi)
-        plant.SetVelocities(context, Cv_inv @ phi_dot)
-        vdot = Cv_inv @ phi_ddot
+        plant.SetPositions(context, C_inv @ phi)
+        plant.SetVelocities(context, C_inv @ phi_dot)
+        vdot = C_inv @ phi_ddot
         terms = {
             "model": inertias * phi_ddot,
             "inertia_coupling": to_actuators @ (plant.CalcMassMatrix(context) @ vdot)

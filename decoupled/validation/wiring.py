@@ -5,11 +5,11 @@ the ``MultibodyPlant``, the actuator map, the references, friction and metrics.
             │                                          │        ▲
             ├──S_i──▶ [φi, φ̇i] per actuator ──▶ (controller)    │
             │                                          ▲  references
-            └──Cv──▶ φ̇ ──▶ friction τf                 │
+            └──C───▶ φ̇ ──▶ friction τf                 │
                                │                      │
     actuation u = B (τφ − τf) ◀┴──────────── control τφ ◀── (controller)
 
-With φ = Cq q and φ̇ = Cv v (``coordinate_matrices``) the state maps are
+With φ = C q and φ̇ = C v (``coordinate_matrix``) the state maps are
 constant ``MatrixGain`` blocks, and so is the actuation u = B τ (B from
 :meth:`ActuatorMap.actuation_matrix`, which puts the torques τq = Tᵀ τφ on
 the joints). The plant is continuous. Drake clamps its actuation input to the actuators'
@@ -32,34 +32,30 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
+from decoupled.decoupling import _all_degrees_of_freedom
 from decoupled.errors import InputError, ModelError
 from decoupled.systems.friction import StribeckParameters
 from decoupled.validation.banks import FrictionBank, MetricsBank, ReferenceBank, interleaving
 from decoupled.validation.reference import ArmReference
 
 
-def coordinate_matrices(plant, actuator_map) -> tuple[np.ndarray, np.ndarray]:
-    """(Cq, Cv) with φ = Cq q and φ̇ = Cv v for the plant's full q and v.
+def coordinate_matrix(plant, actuator_map) -> np.ndarray:
+    """C (n × n) with φ = C q and φ̇ = C v for the plant's full q and v.
 
-    Raises ModelError unless every degree of freedom is an actuated revolute
-    joint (then Cq and Cv are square and invertible).
+    Raises ModelError unless every degree of freedom of the plant is an
+    actuated revolute joint (the decoupling check's condition,
+    ``decoupled.decoupling._all_degrees_of_freedom``); then each joint has one
+    position and one velocity at the same index, so the map from q
+    (:meth:`ActuatorMap.coordinate_matrix`) is also the map from v, and C is
+    square and invertible.
     """
-    n = len(actuator_map.names)
-    for name in actuator_map.joint_names:
-        joint = plant.GetJointByName(name)
-        if joint.type_name() != "revolute":
-            raise ModelError(f"joint '{name}' is {joint.type_name()}: the closed loop "
-                             "handles revolute joints only")
-    if plant.num_positions() != n or plant.num_velocities() != n:
-        raise ModelError(f"the plant has {plant.num_positions()} positions and "
-                         f"{plant.num_velocities()} velocities for {n} actuators: every "
-                         "degree of freedom must be one actuated revolute joint")
-    Cq = actuator_map.coordinate_matrix(plant)
-    selection = np.zeros((n, plant.num_velocities()))
-    for j, name in enumerate(actuator_map.joint_names):
-        selection[j, plant.GetJointByName(name).velocity_start()] = 1.0
-    Cv = actuator_map.matrix @ selection
-    return Cq, Cv
+    joints = _all_degrees_of_freedom(plant, actuator_map)
+    for joint in joints:
+        if joint.position_start() != joint.velocity_start():
+            raise ModelError(f"joint '{joint.name()}' has position index "
+                             f"{joint.position_start()} but velocity index "
+                             f"{joint.velocity_start()}: the closed loop needs them equal")
+    return actuator_map.coordinate_matrix(plant)
 
 
 def friction_per_actuator(friction, n: int) -> tuple[StribeckParameters, ...] | None:
@@ -81,7 +77,6 @@ class ArmWiring:
     ``joint_state_ports`` and the reference bank's ports, then calls
     :meth:`close` with its n-vector of actuator torques."""
 
-    plant: object
     reference: ReferenceBank
     metrics: MetricsBank
     friction: FrictionBank | None
@@ -91,8 +86,7 @@ class ArmWiring:
     tracking_error_port: OutputPort
     actuation_gain: MatrixGain
     control_entry: object  # input port that receives τφ on its way to the plant
-    Cq: np.ndarray
-    Cv: np.ndarray
+    C: np.ndarray
     B: np.ndarray
     enforce_effort_limits: bool
 
@@ -127,22 +121,20 @@ def wire_arm(builder: DiagramBuilder, model, reference: ArmReference, *,
     if tuple(reference.names) != tuple(actuator_map.names):
         raise InputError(f"the reference is for actuators {', '.join(reference.names)}, "
                          f"the model has {', '.join(actuator_map.names)}")
-    Cq, Cv = coordinate_matrices(plant, actuator_map)
+    C = coordinate_matrix(plant, actuator_map)
     B = actuator_map.actuation_matrix(plant)
     friction = friction_per_actuator(friction, n)
     scales = (1.0,) * n if torque_scales is None else tuple(float(s) for s in torque_scales)
     if len(scales) != n:
         raise InputError(f"torque_scales: {len(scales)} values for {n} actuators")
-    nx = plant.num_positions() + plant.num_velocities()
-    zero = np.zeros_like(Cq)
+    zero = np.zeros_like(C)
 
     if not enforce_effort_limits:
         for index in plant.GetJointActuatorIndices():
             plant.get_mutable_joint_actuator(index).set_effort_limit(math.inf)
     builder.AddNamedSystem("plant", plant)
     state = plant.get_state_output_port()
-    stacked = np.block([[Cq, np.zeros((n, nx - Cq.shape[1]))],
-                        [np.zeros((n, Cq.shape[1])), Cv]])
+    stacked = np.block([[C, zero], [zero, C]])  # [q; v] -> [φ; φ̇]
     to_actuators = builder.AddNamedSystem("actuator_coordinates", MatrixGain(stacked))
     to_joints = builder.AddNamedSystem("per_actuator_coordinates",
                                        MatrixGain(interleaving(n) @ stacked))
@@ -170,7 +162,7 @@ def wire_arm(builder: DiagramBuilder, model, reference: ArmReference, *,
     else:
         friction_bank = builder.AddNamedSystem("friction", FrictionBank(friction))
         velocities = builder.AddNamedSystem(
-            "actuator_velocities", MatrixGain(np.hstack([np.zeros((n, nx - Cv.shape[1])), Cv])))
+            "actuator_velocities", MatrixGain(np.hstack([zero, C])))
         net = builder.AddNamedSystem("stack_torques", Multiplexer([n, n]))
         actuation = builder.AddNamedSystem("actuation", MatrixGain(np.hstack([B, -B])))
         builder.Connect(state, velocities.get_input_port())
@@ -181,16 +173,15 @@ def wire_arm(builder: DiagramBuilder, model, reference: ArmReference, *,
     builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port())
 
     return ArmWiring(
-        plant=plant, reference=bank, metrics=metrics, friction=friction_bank,
+        reference=bank, metrics=metrics, friction=friction_bank,
         plant_state_port=state, actuator_state_port=to_actuators.get_output_port(),
         joint_state_ports=tuple(split.get_output_port(i) for i in range(n)),
         tracking_error_port=error.get_output_port(),
-        actuation_gain=actuation, control_entry=entry, Cq=Cq, Cv=Cv, B=B,
+        actuation_gain=actuation, control_entry=entry, C=C, B=B,
         enforce_effort_limits=bool(enforce_effort_limits))
 
 
-def initial_plant_state(wiring_or_loop, reference: ArmReference) -> np.ndarray:
-    """[q0; 0] with q0 = Cq⁻¹ φ0 (rad; rad/s)."""
-    Cq = wiring_or_loop.Cq
-    q0 = np.linalg.solve(Cq, np.asarray(reference.initial, dtype=float))
-    return np.concatenate([q0, np.zeros(wiring_or_loop.Cv.shape[1])])
+def initial_plant_state(wiring: ArmWiring, reference: ArmReference) -> np.ndarray:
+    """[q0; 0] with q0 = C⁻¹ φ0 (rad; rad/s)."""
+    q0 = np.linalg.solve(wiring.C, np.asarray(reference.initial, dtype=float))
+    return np.concatenate([q0, np.zeros(q0.size)])
