@@ -214,3 +214,13 @@ def test_torque_scales_are_the_ideal_torques_or_one():
     a = BangBangProfile(0.0, 0.5, 1.0).acceleration
     # An actuator that does not move has no ideal torque; 1 N·m stands in.
     assert reference.torque_scales([0.4, 0.2]) == (pytest.approx(0.4 * a), 1.0)
+
+
+def test_reference_torques_of_a_plant_in_a_loop_are_those_of_a_fresh_copy():
+    # validate evaluates them on the plants its loops hold, after the runs.
+    model = load_model("kr16_original")
+    loop = build_decoupled_loop(model, "lqr", arm="3r", allow_coupled=True)
+    inertias = loop.design.inertias
+    fresh = reference_torques(load_model("kr16_original"), loop.reference, inertias)
+    simulate_arm(loop=loop)
+    assert reference_torques(model, loop.reference, inertias) == fresh

@@ -60,6 +60,11 @@ class ArmDiagram(Diagram):
         return self._reference
 
     @property
+    def C(self) -> np.ndarray:
+        """φ = C q and φ̇ = C v."""
+        return self._wiring.C
+
+    @property
     def B(self) -> np.ndarray:
         """Plant actuation u = B τφ."""
         return self._wiring.B

@@ -36,9 +36,8 @@ import math
 
 import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
-from pydrake.systems.controllers import InverseDynamicsController
 
-from decoupled.controllers import CONTROLLERS, build_controller
+from decoupled.controllers import CONTROLLERS
 from decoupled.decoupling import check_decoupling
 from decoupled.errors import InputError, ModelError, SimulationError
 from decoupled.models.loading import load_model
@@ -54,7 +53,6 @@ from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_r
 from decoupled.validation.run import DEFAULT_MAX_STEPS, ArmResult, json_number, simulate_arm
 from decoupled.validation.timing import (DEFAULT_SAMPLES, EvaluationTime, evaluation_time,
                                          per_joint_evaluation_time)
-from decoupled.validation.wiring import coordinate_matrix
 
 METRICS = ("ise", "joule", "max_torque")
 DEFAULT_TOLERANCE = 0.01
@@ -284,10 +282,10 @@ def _timing_inputs(reference: ArmReference):
 def _computed_torque(coupled_path, arm, reference: ArmReference, inertias, friction,
                      horizon, config, enforce_effort_limits, samples: int,
                      max_steps: int) -> tuple:
+    """The baseline's run, gains and the cost of one evaluation of its controller."""
     kp, kd = default_gains(arm, inertias)
-    control_model = load_model(coupled_path)
-    loop = ComputedTorqueLoop(load_model(coupled_path), control_model, reference, kp=kp,
-                              kd=kd, friction=friction,
+    loop = ComputedTorqueLoop(load_model(coupled_path), load_model(coupled_path), reference,
+                              kp=kp, kd=kd, friction=friction,
                               torque_scales=reference.torque_scales(inertias),
                               enforce_effort_limits=enforce_effort_limits)
     try:
@@ -295,17 +293,15 @@ def _computed_torque(coupled_path, arm, reference: ArmReference, inertias, frict
     except SimulationError as e:
         run = ArmResult.failed(loop.model.name, reference.names, str(e), loop.description())
 
-    timing_model = load_model(coupled_path)
-    n = timing_model.plant.num_velocities()
-    controller = InverseDynamicsController(timing_model.plant, kp, np.zeros(n), kd, True)
-    C = coordinate_matrix(timing_model.plant, timing_model.actuator_map)
+    # The loop's own controller, timed on a context of its own.
     rows = _timing_inputs(reference)
     phi = np.array([r["desired_state"][0] for r in rows])
     phi_dot = np.array([r["desired_state"][1] for r in rows])
     acc = np.array([r["desired_acceleration"][0] for r in rows])
+    C = loop.C
     desired = np.concatenate([np.linalg.solve(C, phi), np.linalg.solve(C, phi_dot)])
     ct_time = evaluation_time(
-        controller, output="generalized_force",
+        loop.controller, output="generalized_force",
         inputs={"estimated_state": desired + 1e-3, "desired_state": desired,
                 "desired_acceleration": np.linalg.solve(C, acc)},
         vary="estimated_state", perturbation=np.full(desired.size, 1e-3), samples=samples)
@@ -403,10 +399,9 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
     d_design = design_controllers(decoupled_model, controller, arm=arm, report=d_report)
     c_design = design_controllers(coupled_model, controller, arm=arm, report=c_report)
 
-    d_run = simulate_arm(loop=build_arm_loop(decoupled_model, d_design, d_reference,
-                                             friction=friction,
-                                             enforce_effort_limits=enforce_effort_limits),
-                         horizon=horizon, config=config, max_steps=max_steps)
+    d_loop = build_arm_loop(decoupled_model, d_design, d_reference, friction=friction,
+                            enforce_effort_limits=enforce_effort_limits)
+    d_run = simulate_arm(loop=d_loop, horizon=horizon, config=config, max_steps=max_steps)
     # The original arm is what the redesign is compared with: if its loop
     # fails (e.g. saturated), that is a finding, recorded rather than raised.
     c_loop = build_arm_loop(coupled_model, c_design, c_reference, friction=friction,
@@ -420,11 +415,11 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
     c_prediction = _predict(c_design, c_reference, friction, horizon, config, record)
 
     accuracy = config.accuracy if config.use_error_control else 1e-6
+    # The plants are in the loops now; evaluated on contexts of their own they
+    # give the same torques as freshly loaded copies (tested).
     dynamics = {
-        "decoupled": reference_torques(load_model(decoupled_model.path), d_reference,
-                                       d_design.inertias),
-        "coupled": reference_torques(load_model(coupled_model.path), c_reference,
-                                     c_design.inertias),
+        "decoupled": reference_torques(decoupled_model, d_reference, d_design.inertias),
+        "coupled": reference_torques(coupled_model, c_reference, c_design.inertias),
     }
 
     ct = None
@@ -432,9 +427,8 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
         run, kp, kd, ct_time = _computed_torque(
             coupled_model.path, arm, c_reference, c_design.inertias, friction, horizon,
             config, enforce_effort_limits, timing_samples, max_steps)
-        controllers = [build_controller(p, i)
-                       for p, i in zip(d_design.parameters, d_design.inertias)]
-        per_joint = per_joint_evaluation_time(controllers, _timing_inputs(d_reference),
+        per_joint = per_joint_evaluation_time(d_loop.controllers,
+                                              _timing_inputs(d_reference),
                                               samples=timing_samples)
         ct = ComputedTorqueResult(run=run, kp=tuple(kp), kd=tuple(kd), evaluation=ct_time,
                                   per_joint_evaluation=per_joint)
