@@ -224,3 +224,23 @@ def test_reference_torques_of_a_plant_in_a_loop_are_those_of_a_fresh_copy():
     fresh = reference_torques(load_model("kr16_original"), loop.reference, inertias)
     simulate_arm(loop=loop)
     assert reference_torques(model, loop.reference, inertias) == fresh
+
+
+def test_the_trace_has_every_step_in_actuator_coordinates():
+    loop = build_decoupled_loop("kr16_decoupled", "lqr", arm="3r", duration=0.5)
+    run = simulate_arm(loop=loop)
+    trace = run.trace
+    steps = trace.time.size
+    assert steps == run.steps + 1  # the initial state and every step
+    for signal in (trace.phi, trace.phi_dot, trace.phi_desired, trace.control, trace.q,
+                   trace.v, trace.actuation):
+        assert signal.shape == (3, steps)
+    # φ3 = q2 + q3 (motor 3 turns link 3's absolute angle), likewise φ̇3.
+    np.testing.assert_array_equal(trace.phi[2], trace.q[1] + trace.q[2])
+    np.testing.assert_array_equal(trace.phi_dot[:2], trace.v[:2])
+    # The torques are those the metrics took max |τ| from.
+    assert np.max(np.abs(trace.control), axis=1) == pytest.approx(
+        [j.max_torque for j in run.joints], rel=1e-3)
+    np.testing.assert_allclose(trace.actuation, [trace.control[0],
+                                                 trace.control[1] + trace.control[2],
+                                                 trace.control[2]], rtol=1e-14)

@@ -85,6 +85,13 @@ class ArmDiagram(Diagram):
         metrics = self._wiring.metrics
         return metrics.max_torque(metrics.GetMyContextFromRoot(root_context))
 
+    def torque_samples(self, root_context) -> tuple[np.ndarray, np.ndarray]:
+        """(times (s, N), τφ (N·m, n × N)) at every step simulated so far, as
+        the metrics recorded them, from the context of this loop or of any
+        diagram that contains it."""
+        metrics = self._wiring.metrics
+        return metrics.torque_samples(metrics.GetMyContextFromRoot(root_context))
+
     def set_initial_state(self, root_context) -> None:
         """Puts the plant at rest at q0 = T⁻¹ φ0, in the context of this loop
         or of any diagram that contains it."""

@@ -118,6 +118,12 @@ class MetricsBank(Diagram):
         self.ise_port = self.GetOutputPort("ise")
         self.joule_port = self.GetOutputPort("joule")
 
+    def torque_samples(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """(times (s, N), τ (N·m, n × N)) recorded so far at every step, in
+        this bank's ``context``."""
+        samples = [m.torque_samples(self.GetSubsystemContext(m, context)) for m in self._metrics]
+        return samples[0][0].copy(), np.array([torques for _, torques in samples], dtype=float)
+
     def max_torque(self, context) -> np.ndarray:
         """max |τ| (N·m) per actuator so far, in this bank's ``context``."""
         return np.array([m.max_torque(self.GetSubsystemContext(m, context))

@@ -5,8 +5,9 @@
 with Drake's ``Simulator`` over [0, horizon] under the same integrator as the
 one-joint :func:`decoupled.simulation.simulate` (RK3, error control at
 accuracy 1e-6, by default), so that on a decoupled arm the two can be
-compared number for number. It records every step (C++ loggers) and checks
-the run against the model's limits: Drake's continuous plant clamps the
+compared number for number. It records every step (C++ loggers of the
+plant state, the reference and the actuation; the torques from the metrics'
+own record) and checks the run against the model's limits: Drake's continuous plant clamps the
 actuation to the effort limits (so a commanded torque above a limit is not
 what the arm received) and does not enforce position or speed limits.
 """
@@ -24,7 +25,9 @@ from pydrake.systems.primitives import LogVectorOutput
 from decoupled.errors import InputError, SimulationError
 from decoupled.simulation import advance, default_simulator_config, integrator_description
 
-_LOGGED = ("plant_state", "actuator_state", "desired_state", "control", "actuation")
+# Logged at every step; φ, φ̇ (= C q, C v) and τφ (which the metrics record
+# anyway) are not logged again.
+_LOGGED = ("plant_state", "desired_state", "actuation")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,15 +213,13 @@ def simulate_arm(*, loop, horizon: float | None = None,
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     nq = loop.plant.num_positions()
     plant_state = logs["plant_state"].data()
-    actuator_state = logs["actuator_state"].data()
     desired = logs["desired_state"].data()
+    times, control = loop.torque_samples(context)
+    q, v = plant_state[:nq].copy(), plant_state[nq:].copy()
     trace = ArmTrace(
-        time=logs["control"].sample_times().copy(),
-        phi=actuator_state[:n].copy(), phi_dot=actuator_state[n:].copy(),
+        time=times, phi=loop.C @ q, phi_dot=loop.C @ v,
         phi_desired=desired[:n].copy(), phi_dot_desired=desired[n:].copy(),
-        control=logs["control"].data().copy(),
-        q=plant_state[:nq].copy(), v=plant_state[nq:].copy(),
-        actuation=logs["actuation"].data().copy())
+        control=control, q=q, v=v, actuation=logs["actuation"].data().copy())
 
     peaks, limits, warnings = _check_limits(loop, trace)
     parameters = {"horizon": horizon, "reference": reference.to_dict(),
