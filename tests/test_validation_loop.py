@@ -244,3 +244,21 @@ def test_the_trace_has_every_step_in_actuator_coordinates():
     np.testing.assert_allclose(trace.actuation, [trace.control[0],
                                                  trace.control[1] + trace.control[2],
                                                  trace.control[2]], rtol=1e-14)
+
+
+def test_a_reference_bank_declares_each_switching_period_once():
+    from decoupled.systems.bang_bang import SwitchingInstants
+    from decoupled.validation.banks import ReferenceBank
+
+    def event_systems(profiles):
+        return sum(isinstance(s, SwitchingInstants) for s in ReferenceBank(profiles).GetSystems())
+
+    same = [BangBangProfile(0.0, x, 0.8) for x in (0.5, -0.3, 1.0)]
+    assert event_systems(same) == 1  # the three share tf/2 = 0.4 s
+    assert event_systems(same + [BangBangProfile(0.0, 0.5, 1.2)]) == 2
+
+
+def test_the_steps_land_on_the_switching_instants():
+    loop = build_decoupled_loop("kr16_decoupled", "lqr", arm="3r", duration=0.8)
+    time = simulate_arm(loop=loop).trace.time
+    assert 0.4 in time and 0.8 in time

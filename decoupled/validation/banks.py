@@ -13,10 +13,10 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer, TrajectorySource
 
 from decoupled.errors import InputError
-from decoupled.systems.bang_bang import BangBangProfile, BangBangSource
+from decoupled.systems.bang_bang import BangBangProfile, SwitchingInstants
 from decoupled.systems.friction import StribeckFriction, StribeckParameters
 from decoupled.systems.metrics import TrackingMetrics
 
@@ -31,7 +31,14 @@ def interleaving(n: int) -> np.ndarray:
 
 
 class ReferenceBank(Diagram):
-    """One :class:`~decoupled.systems.bang_bang.BangBangSource` per actuator.
+    """Every actuator's bang-bang reference of eq. (18).
+
+    As :class:`~decoupled.systems.bang_bang.BangBangSource`, per actuator: the
+    profile as an exact piecewise polynomial in a ``TrajectorySource``. The
+    timed events that make the simulator step onto the switching instants
+    (a :class:`~decoupled.systems.bang_bang.SwitchingInstants`) are declared
+    once per distinct tf/2, not once per actuator: an arm's actuators share
+    tf, so one suffices.
 
     Output ports:
         desired_state: [φd (rad, n), φ̇d (rad/s, n)], stacked.
@@ -51,11 +58,18 @@ class ReferenceBank(Diagram):
                                                Multiplexer([1] * n))
         unzip = builder.AddNamedSystem("unzip", MatrixGain(interleaving(n).T))
         for i, profile in enumerate(profiles):
-            source = builder.AddNamedSystem(f"reference_{i}", BangBangSource(profile))
-            builder.Connect(source.desired_state_port, states.get_input_port(i))
-            builder.Connect(source.desired_acceleration_port, accelerations.get_input_port(i))
-            builder.ExportOutput(source.desired_state_port, f"desired_state_{i}")
-            builder.ExportOutput(source.desired_acceleration_port, f"desired_acceleration_{i}")
+            trajectory = builder.AddNamedSystem(f"reference_{i}", TrajectorySource(
+                profile.as_piecewise_polynomial(), output_derivative_order=2))
+            split = builder.AddNamedSystem(f"split_reference_{i}", Demultiplexer([2, 1]))
+            builder.Connect(trajectory.get_output_port(), split.get_input_port())
+            state, acceleration = split.get_output_port(0), split.get_output_port(1)
+            builder.Connect(state, states.get_input_port(i))
+            builder.Connect(acceleration, accelerations.get_input_port(i))
+            builder.ExportOutput(state, f"desired_state_{i}")
+            builder.ExportOutput(acceleration, f"desired_acceleration_{i}")
+        periods = sorted({profile.switch_times[0] for profile in profiles})
+        for k, period in enumerate(periods):
+            builder.AddNamedSystem(f"switching_instants_{k}", SwitchingInstants(period))
         builder.Connect(states.get_output_port(), unzip.get_input_port())
         builder.ExportOutput(unzip.get_output_port(), "desired_state")
         builder.ExportOutput(accelerations.get_output_port(), "desired_acceleration")
