@@ -262,3 +262,10 @@ def test_the_steps_land_on_the_switching_instants():
     loop = build_decoupled_loop("kr16_decoupled", "lqr", arm="3r", duration=0.8)
     time = simulate_arm(loop=loop).trace.time
     assert 0.4 in time and 0.8 in time
+
+
+def test_the_reference_profiles_are_built_once():
+    model = load_model("2r_decoupled")
+    reference = arm_reference(model.actuator_map, model.joint_limits, targets=[0.5, -0.2])
+    assert reference.profiles is reference.profiles
+    assert reference.profiles == (BangBangProfile(0.0, 0.5, 1.0), BangBangProfile(0.0, -0.2, 1.0))

@@ -10,6 +10,7 @@ joint limits hold along the whole motion if they hold at both ends.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 
@@ -43,9 +44,9 @@ class ArmReference:
     targets: tuple[float, ...]
     duration: float
 
-    @property
+    @functools.cached_property
     def profiles(self) -> tuple[BangBangProfile, ...]:
-        """Eq. (18) for each actuator."""
+        """Eq. (18) for each actuator (built once; the reference is immutable)."""
         return tuple(BangBangProfile(theta_0=a, theta_f=b, t_f=self.duration)
                      for a, b in zip(self.initial, self.targets))
 
