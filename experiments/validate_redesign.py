@@ -120,14 +120,7 @@ def markdown(validations) -> str:
                 f"{v.decoupled.wall_time:.2f}, {v.decoupled.steps} |")
         lines += ["", "Evaluation times are medians of one control-output evaluation after a "
                   "change of the estimated state, minus the time of that change alone."]
-    warnings = [(v, w) for v in validations for w in
-                [f"original: {x}" for x in v.coupled.warnings]
-                + [f"redesigned: {x}" for x in v.decoupled.warnings]
-                + ([f"original: the run failed: {v.coupled.failure}"]
-                   if v.coupled.failure else [])
-                + ([f"computed torque: the run failed: {v.computed_torque.run.failure}"]
-                   if v.computed_torque is not None and v.computed_torque.run.failure
-                   else [])]
+    warnings = [(v, w) for v in validations for w in v.warnings]
     if warnings:
         lines += ["", "## Warnings", ""]
         lines += [f"- {v.robot}/{v.controller}: {w}" for v, w in warnings]

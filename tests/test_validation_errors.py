@@ -194,6 +194,9 @@ def test_a_failing_original_arm_is_recorded_not_raised(monkeypatch, tmp_path):
     assert v.matches_prediction
     assert v.coupled.failure == "2r_coupled: the loop diverged (simulated)"
     assert v.computed_torque.run.failure is not None
+    assert v.warnings[-2:] == (
+        "original: the run failed: 2r_coupled: the loop diverged (simulated)",
+        "computed torque: the run failed: 2r_coupled: the loop diverged (simulated)")
     document = v.to_dict()
     assert document["failures"]["coupled"] == v.coupled.failure
     assert [row["ise"] for row in document["coupled"]] == [None, None]

@@ -166,16 +166,8 @@ def summary(validation) -> str:
                   f"  simulation: computed torque {_cost(ct.run)}; {v.controller} on the "
                   f"redesigned arm {_cost(v.decoupled)}; on the original arm "
                   f"{_cost(v.coupled)}"]
-    warnings = [f"redesigned: {w}" for w in v.decoupled.warnings]
-    warnings += [f"original: {w}" for w in v.coupled.warnings]
-    if v.coupled.failure:
-        warnings.append(f"original: the run failed: {v.coupled.failure}")
-    if ct is not None:
-        warnings += [f"computed torque: {w}" for w in ct.run.warnings]
-        if ct.run.failure:
-            warnings.append(f"computed torque: the run failed: {ct.run.failure}")
-    if warnings:
-        lines += ["", "warnings:"] + [f"  {w}" for w in warnings]
+    if v.warnings:
+        lines += ["", "warnings:"] + [f"  {w}" for w in v.warnings]
     return "\n".join(lines)
 
 

@@ -171,6 +171,20 @@ class Validation:
         return float(max(abs(row[m]) for row in self.differences() for m in METRICS))
 
     @property
+    def warnings(self) -> tuple[str, ...]:
+        """Every limit a run exceeded and every run that failed, in words,
+        each prefixed with its run: "redesigned", "original" or "computed torque"."""
+        runs = [("redesigned", self.decoupled), ("original", self.coupled)]
+        if self.computed_torque is not None:
+            runs.append(("computed torque", self.computed_torque.run))
+        out = []
+        for label, run in runs:
+            out += [f"{label}: {w}" for w in run.warnings]
+            if run.failure:
+                out.append(f"{label}: the run failed: {run.failure}")
+        return tuple(out)
+
+    @property
     def matches_prediction(self) -> bool:
         return bool(self.largest_difference <= self.tolerance)
 
