@@ -222,3 +222,12 @@ def test_a_controller_without_the_loop_ports_is_refused():
     with pytest.raises(InputError, match="controller 'constant' has no input port "
                                          "'estimated_state'"):
         ArmLoop(model, [source, source], reference)
+
+
+def test_the_difference_floors_use_the_integrator_accuracy():
+    from decoupled.simulation import default_simulator_config, fixed_step_config
+    from decoupled.validation.compare import _resolved_accuracy
+
+    assert _resolved_accuracy(default_simulator_config(accuracy=1e-8)) == 1e-8
+    # A fixed step has no accuracy; Drake's unused default (1e-4) is not taken.
+    assert _resolved_accuracy(fixed_step_config(1e-4)) == default_simulator_config().accuracy

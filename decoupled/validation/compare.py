@@ -261,6 +261,17 @@ def _floors(reference: ArmReference, inertias, horizon: float, accuracy: float) 
             "max_torque": [r * s for s in scales]}
 
 
+def _resolved_accuracy(config: SimulatorConfig) -> float:
+    """The accuracy the difference floors are built on: the configuration's,
+    with error control. A fixed-step run has none (its configuration still
+    carries Drake's default, 1e-4, which it does not use and which would make
+    the floors 10⁴ times larger); the floors then assume the default
+    configuration's accuracy."""
+    if config.use_error_control:
+        return config.accuracy
+    return default_simulator_config().accuracy
+
+
 def friction_parameters(scale) -> StribeckParameters | None:
     """Every actuator's friction for a validation: the paper's 2R Stribeck
     coefficients times ``scale`` (:func:`~decoupled.systems.friction.friction_from_scale`;
@@ -428,7 +439,7 @@ def compare_designs(*, decoupled, coupled, arm, controller: str = "lqr", targets
     prediction = _predict(d_design, d_reference, friction, horizon, config, record)
     c_prediction = _predict(c_design, c_reference, friction, horizon, config, record)
 
-    accuracy = config.accuracy if config.use_error_control else 1e-6
+    accuracy = _resolved_accuracy(config)
     # The plants are in the loops now; evaluated on contexts of their own they
     # give the same torques as freshly loaded copies (tested).
     dynamics = {

@@ -58,11 +58,6 @@ class ArmReference:
         :class:`decoupled.loop.JointLoop`."""
         return tuple(p.ideal_torque(i) or 1.0 for i, p in zip(inertias, self.profiles))
 
-    @property
-    def peak_speeds(self) -> np.ndarray:
-        """max |φ̇d| per actuator, 2 |φf − φ0| / tf (rad/s)."""
-        return 2.0 * np.abs(np.subtract(self.targets, self.initial)) / self.duration
-
     def to_dict(self) -> dict:
         return {"actuators": list(self.names),
                 "initial_rad": list(self.initial), "targets_rad": list(self.targets),
