@@ -165,7 +165,7 @@ def check_decoupling(plant, actuator_map: ActuatorMap | None = None, *,
             raise ModelError("the plant has no actuators")
         actuator_map = default_actuator_map(plant)
     actuator_map.validate(plant, "plant")
-    joints = _all_degrees_of_freedom(plant, actuator_map)
+    joints = actuated_revolute_joints(plant, actuator_map)
 
     lower = np.array([joint.position_lower_limits()[0] for joint in joints])
     upper = np.array([joint.position_upper_limits()[0] for joint in joints])
@@ -182,13 +182,14 @@ def _positive_int(value, name: str) -> int:
     return int(value)
 
 
-def _all_degrees_of_freedom(plant, actuator_map: ActuatorMap) -> list:
-    """The map's joints, after checking they are every degree of freedom."""
+def actuated_revolute_joints(plant, actuator_map: ActuatorMap) -> list:
+    """The map's joints, after checking that they are revolute and are every
+    degree of freedom of ``plant`` (ModelError naming the joint otherwise)."""
     joints = [plant.GetJointByName(name) for name in actuator_map.joint_names]
     for joint in joints:
         if joint.type_name() != "revolute":
-            raise ModelError(f"joint '{joint.name()}' is {joint.type_name()}: the check "
-                             "handles revolute joints only")
+            raise ModelError(f"joint '{joint.name()}' is {joint.type_name()}: only revolute "
+                             "joints are supported")
     mapped = {joint.index() for joint in joints}
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)

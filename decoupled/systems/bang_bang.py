@@ -124,9 +124,14 @@ class BangBangSource(Diagram):
     and a ``SwitchingInstants`` system declares timed events at tf/2, tf, ...
     so that the simulator steps exactly onto the instants where the
     acceleration switches. Outside [0, tf] the joint rests (θ̇d = θ̈d = 0).
+
+    Args:
+        profile: the motion.
+        switching_instants: declare the timed events (a diagram holding several
+            sources with the same switch times needs them only once).
     """
 
-    def __init__(self, profile: BangBangProfile):
+    def __init__(self, profile: BangBangProfile, *, switching_instants: bool = True):
         super().__init__()
         self._profile = profile
         builder = DiagramBuilder()
@@ -134,7 +139,9 @@ class BangBangSource(Diagram):
             "eq18", TrajectorySource(profile.as_piecewise_polynomial(),
                                      output_derivative_order=2))
         split = builder.AddNamedSystem("split", Demultiplexer([2, 1]))
-        builder.AddNamedSystem("switching_instants", SwitchingInstants(profile.switch_times[0]))
+        if switching_instants:
+            builder.AddNamedSystem("switching_instants",
+                                   SwitchingInstants(profile.switch_times[0]))
         builder.Connect(trajectory.get_output_port(), split.get_input_port())
         builder.ExportOutput(split.get_output_port(0), "desired_state")
         builder.ExportOutput(split.get_output_port(1), "desired_acceleration")

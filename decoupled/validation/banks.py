@@ -13,10 +13,10 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer, TrajectorySource
+from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
 from decoupled.errors import InputError
-from decoupled.systems.bang_bang import BangBangProfile, SwitchingInstants
+from decoupled.systems.bang_bang import BangBangProfile, BangBangSource, SwitchingInstants
 from decoupled.systems.friction import StribeckFriction, StribeckParameters
 from decoupled.systems.metrics import TrackingMetrics
 
@@ -58,11 +58,9 @@ class ReferenceBank(Diagram):
                                                Multiplexer([1] * n))
         unzip = builder.AddNamedSystem("unzip", MatrixGain(interleaving(n).T))
         for i, profile in enumerate(profiles):
-            trajectory = builder.AddNamedSystem(f"reference_{i}", TrajectorySource(
-                profile.as_piecewise_polynomial(), output_derivative_order=2))
-            split = builder.AddNamedSystem(f"split_reference_{i}", Demultiplexer([2, 1]))
-            builder.Connect(trajectory.get_output_port(), split.get_input_port())
-            state, acceleration = split.get_output_port(0), split.get_output_port(1)
+            source = builder.AddNamedSystem(f"reference_{i}",
+                                            BangBangSource(profile, switching_instants=False))
+            state, acceleration = source.desired_state_port, source.desired_acceleration_port
             builder.Connect(state, states.get_input_port(i))
             builder.Connect(acceleration, accelerations.get_input_port(i))
             builder.ExportOutput(state, f"desired_state_{i}")

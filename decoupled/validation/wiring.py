@@ -32,7 +32,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import Demultiplexer, MatrixGain, Multiplexer
 
-from decoupled.decoupling import _all_degrees_of_freedom
+from decoupled.decoupling import actuated_revolute_joints
 from decoupled.errors import InputError, ModelError
 from decoupled.systems.friction import StribeckParameters
 from decoupled.validation.banks import FrictionBank, MetricsBank, ReferenceBank, interleaving
@@ -44,12 +44,12 @@ def coordinate_matrix(plant, actuator_map) -> np.ndarray:
 
     Raises ModelError unless every degree of freedom of the plant is an
     actuated revolute joint (the decoupling check's condition,
-    ``decoupled.decoupling._all_degrees_of_freedom``); then each joint has one
+    ``decoupled.decoupling.actuated_revolute_joints``); then each joint has one
     position and one velocity at the same index, so the map from q
     (:meth:`ActuatorMap.coordinate_matrix`) is also the map from v, and C is
     square and invertible.
     """
-    joints = _all_degrees_of_freedom(plant, actuator_map)
+    joints = actuated_revolute_joints(plant, actuator_map)
     for joint in joints:
         if joint.position_start() != joint.velocity_start():
             raise ModelError(f"joint '{joint.name()}' has position index "
