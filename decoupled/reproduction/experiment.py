@@ -47,7 +47,7 @@ def main(*, name: str, description: str, tables=(), extras=(), figures=(), argv=
         print(f"\n{title} (ISE in the paper's convention, ∫e²dt / h; Joule N²·m²·s; MT N·m)")
         print("\n".join(report.metric_table(records, header, fields)))
     if "table5_friction" in tables:
-        records = {t.key: {**results[t.key][1], "printed": t.row.printed}
+        records = {t.key: report.run_record(t.row, results[t.key][1])
                    for t in tasks if t.kind == "row"}
         print("\nSection 4.2: max |τ − I·θ̈d| after the rise time (defined in report.md)")
         for row in report.deviation_records(records):

@@ -52,6 +52,11 @@ class Row:
     phase_lead_deg: float | None = None
 
     @property
+    def key(self) -> str:
+        """A unique name, e.g. "table4_uncertainty/2R/mrac"."""
+        return self.table + "/" + "/".join(str(v) for v in self.fields.values())
+
+    @property
     def label(self) -> str:
         what = ", ".join(f"{k} {v}" for k, v in self.fields.items())
         return f"{self.table} [{what}]"

@@ -42,10 +42,6 @@ class Task:
     spec: dict = dataclasses.field(default_factory=dict)
 
 
-def _row_key(row: Row) -> str:
-    return row.table + "/" + "/".join(str(v) for v in row.fields.values())
-
-
 def _draws_figures(row: Row) -> bool:
     return (row.table, *row.fields.values()) in FIGURE_ROWS
 
@@ -65,7 +61,7 @@ def plan() -> list[Task]:
                               "run", spec={"what": "twisting_accuracy", "robot": a,
                                            "accuracy": accuracy}))
     for row in all_rows():
-        tasks.append(Task(_row_key(row), row.label, "row", row=row))
+        tasks.append(Task(row.key, row.label, "row", row=row))
     tasks.append(Task("lqr_2r_section3", "Section 3.3 LQR on the 2R joint (Figs. 11-12)", "run",
                       spec={"what": "lqr_2r_section3"}))
     tasks.append(Task("friction_as_printed", "Table V MRAC 2R with eq. (29)'s printed +τf",
