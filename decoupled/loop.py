@@ -56,9 +56,8 @@ class JointLoop(Diagram):
         plant = builder.AddNamedSystem("plant", JointPlant(
             plant_inertia, friction, initial_angle=profile.theta_0,
             friction_as_printed=friction_as_printed))
-        ideal_torque = profile.ideal_torque(plant_inertia)
         metrics = builder.AddNamedSystem(
-            "metrics", TrackingMetrics(torque_scale=ideal_torque if ideal_torque > 0 else 1.0,
+            "metrics", TrackingMetrics(torque_scale=profile.torque_scale(plant_inertia),
                                        switch_times=profile.switch_times))
         stack = builder.AddNamedSystem("stack_states", Multiplexer([2, 2]))
         error = builder.AddNamedSystem("tracking_error", MatrixGain(np.array([[1.0, 0.0, -1.0, 0.0]])))

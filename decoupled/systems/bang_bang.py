@@ -52,6 +52,11 @@ class BangBangProfile:
         """|I·a| (N·m): the torque that moves ``inertia`` along the profile."""
         return abs(inertia * self.acceleration)
 
+    def torque_scale(self, inertia: float) -> float:
+        """The torque (N·m) that counts as "one" for error control of the Joule
+        integral: :meth:`ideal_torque`, or 1 N·m for a joint that does not move."""
+        return self.ideal_torque(inertia) or 1.0
+
     def torque(self, inertia: float, times) -> np.ndarray:
         """I·θ̈d (N·m) at each of ``times`` (s): the ideal torque over time."""
         return inertia * self.sample(times)[2]

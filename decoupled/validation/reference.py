@@ -51,12 +51,11 @@ class ArmReference:
                      for a, b in zip(self.initial, self.targets))
 
     def torque_scales(self, inertias) -> tuple[float, ...]:
-        """Per actuator, the ideal torque |I·a| (N·m) of moving ``inertias``
-        (kg·m²) along the profile, or 1 N·m where it is zero (an actuator that
-        does not move): the torque that counts as one for error control of
-        the Joule integral and in the difference floors, as in
+        """Per actuator, ``BangBangProfile.torque_scale`` of ``inertias``
+        (kg·m²): the torque that counts as one for error control of the Joule
+        integral and in the difference floors, as in
         :class:`decoupled.loop.JointLoop`."""
-        return tuple(p.ideal_torque(i) or 1.0 for i, p in zip(inertias, self.profiles))
+        return tuple(p.torque_scale(i) for i, p in zip(inertias, self.profiles))
 
     def to_dict(self) -> dict:
         return {"actuators": list(self.names),
