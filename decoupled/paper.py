@@ -3,8 +3,8 @@
 ``data/paper_tables.json`` is a verbatim copy of the paper's tables and
 parameters (``docs/REPRODUCTION.md`` says what they encode).
 The printed results are only ever the "paper" column next to "ours"; of the
-parameters, Table I is design input to the KR 16 models and the bang-bang
-stroke sizes their effort limits.
+parameters, the trajectory defines ``scenarios.PAPER_PROFILE`` and Table I is
+design input to the KR 16 models.
 """
 
 from __future__ import annotations

@@ -41,6 +41,7 @@ from decoupled import paper
 from decoupled.models.actuator_map import ActuatorMap
 from decoupled.models.counterweights import CounterweightPair, counterweight_pair
 from decoupled.models.rigid_body import RigidBody
+from decoupled.scenarios import PAPER_PROFILE
 from decoupled.models.urdf_writer import Link, RevoluteJoint, SerialArm
 
 GRAVITY = 9.81
@@ -55,13 +56,7 @@ smaller ones cost both (about 1240 kg and +20 % inertia at 0.4 m)."""
 
 
 
-def _bang_bang_peak_acceleration() -> float:
-    trajectory = paper.parameters()["trajectory"]
-    stroke = math.radians(trajectory["theta_f_deg"] - trajectory["theta_0_deg"])
-    return 4 * stroke / trajectory["t_f_s"] ** 2
-
-
-PEAK_ACCELERATION = _bang_bang_peak_acceleration()
+PEAK_ACCELERATION = PAPER_PROFILE.acceleration
 """Peak acceleration (rad/s²) of the paper's bang-bang motion, eq. (18):
 4 θf / tf², 2π rad/s² for θf = 90° and tf = 1 s. Effort limits are sized
 from it."""
