@@ -3,12 +3,15 @@
 For every controller, ``simulate(...)`` (compiled engine) runs the study's
 loops (:func:`common.study_cases`: the paper's rows on both arms with and
 without friction, other parameters, the 2R arm's second actuator) under each
-error-controlled Drake integrator (``runge_kutta3``, ``runge_kutta5``,
-``bogacki_shampine3``) at accuracies 1e-3 … 1e-8, and the relative errors of
-ISE, Joule and max torque against the scipy reference are recorded with the
-steps and the CPU time. The chosen setting of a controller is the one with
-the least total CPU time whose every error on every loop is within
-:data:`TARGET` (:func:`choose`); ``decoupled.integration.INTEGRATORS`` must
+error-controlled Drake integrator — explicit ``runge_kutta3``,
+``runge_kutta5``, ``bogacki_shampine3`` at accuracies 1e-4 … 1e-8, implicit
+``radau3`` and ``implicit_euler`` (finite-difference Jacobians, the only
+choice pydrake 1.51 offers) at 1e-3 … 1e-6 — and the relative errors of ISE,
+Joule and max torque against the scipy reference are recorded with the
+steps and the CPU time (the loop compiled once per loop, as ``simulate``
+caches it: the time is the run's). The chosen setting of a controller is the
+one with the least total CPU time whose every error on every loop is within
+:data:`TARGET` (:func:`choose`); ``decoupled.integration.DEFAULTS`` must
 hold that choice (a test checks it against the committed JSON).
 
 The study also looks at the max-torque bias the issue reports (LQR on the 2R
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import pathlib
 import statistics
 import sys
@@ -37,14 +41,27 @@ from decoupled.errors import SimulationError
 from decoupled.fileio import write_text
 from decoupled.simulation import simulate
 
-TARGET = 1e-4
-"""Largest relative error allowed on ISE, Joule and max torque: ten times
-inside the benchmark's 1e-3, a hundred times inside the reproduction's
-tightest tolerance (1 %)."""
+TARGET = 5e-4
+"""Largest relative error allowed on ISE, Joule and max torque on every
+studied loop: half the 1e-3 at which the speed benchmark compares with
+scipy, twenty times inside the reproduction's tightest tolerance (1 %)."""
 
-SCHEMES = ("runge_kutta3", "runge_kutta5", "bogacki_shampine3")
 ACCURACIES = (1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8)
+IMPLICIT_ACCURACIES = (1e-3, 1e-4, 1e-5, 1e-6)
+SCHEMES = {"runge_kutta3": ACCURACIES, "runge_kutta5": ACCURACIES,
+           "bogacki_shampine3": ACCURACIES, "radau3": IMPLICIT_ACCURACIES,
+           "implicit_euler": IMPLICIT_ACCURACIES}
 MAX_STEPS = 300_000
+MAX_WALL_TIME = 5.0
+"""Wall-time budget of one run (s): an implicit setting that needs longer is
+recorded as failed (radau3 at 1e-6 on the lead loop ran out of 30 s)."""
+
+IMPLICIT = ("radau3", "implicit_euler")
+HARD_TIMEOUT = 30.0
+"""Implicit settings run in a child process killed after this long (s): drake
+1.51.1's radau3 can stay inside one step for good (MRAC, 3R, inertia error
+and friction, at 1e-3 and 1e-4), where no budget checked between steps is
+ever reached."""
 
 
 def setting_key(scheme: str, accuracy: float) -> str:
@@ -63,12 +80,24 @@ def run_setting(kwargs, key, repeats):
     for _ in range(repeats):
         try:
             seconds, result = common.cpu_time(
-                lambda: simulate(**kwargs, config=config, max_steps=MAX_STEPS))
+                lambda: simulate(**kwargs, config=config, max_steps=MAX_STEPS,
+                                 max_wall_time=MAX_WALL_TIME))
         except SimulationError as e:
             return {"failed": str(e)}
         times.append(seconds)
     return {"cpu_s": statistics.median(times), "steps": result.steps,
             "values": {m: getattr(result, m) for m in common.METRICS}}
+
+
+def run_isolated(kwargs, key, repeats):
+    """:func:`run_setting` in a forked child, abandoned after HARD_TIMEOUT."""
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        job = pool.apply_async(run_setting, (kwargs, key, repeats))
+        try:
+            return job.get(HARD_TIMEOUT)
+        except multiprocessing.TimeoutError:
+            return {"failed": f"did not return within {HARD_TIMEOUT:g} s (stuck inside "
+                              "one integrator step)"}
 
 
 def choose(study: dict, target: float = TARGET) -> dict:
@@ -118,7 +147,7 @@ def mt_bias(repeats: int) -> dict:
 
 
 def run(repeats: int, only=None, previous: dict | None = None) -> dict:
-    keys = [setting_key(s, a) for s in SCHEMES for a in ACCURACIES]
+    keys = [setting_key(s, a) for s, accuracies in SCHEMES.items() for a in accuracies]
     cases = {k: v for k, v in common.study_cases().items() if not only or k in only}
     references = dict(previous["references"]) if previous else {}
     runs = dict(previous["runs"]) if previous else {}
@@ -130,7 +159,8 @@ def run(repeats: int, only=None, previous: dict | None = None) -> dict:
             ref = common.reference.simulate_reference(common.reference_case(kwargs))
             references[controller][name] = {m: getattr(ref, m) for m in common.METRICS}
             for key in keys:
-                out = run_setting(kwargs, key, repeats)
+                isolated = key.split("@")[0] in IMPLICIT
+                out = (run_isolated if isolated else run_setting)(kwargs, key, repeats)
                 if "values" in out:
                     out["errors"] = {m: (out["values"][m] - getattr(ref, m)) / abs(getattr(ref, m))
                                      for m in common.METRICS}
@@ -142,6 +172,19 @@ def run(repeats: int, only=None, previous: dict | None = None) -> dict:
     study["chosen"] = choose(study)
     study["mt_bias"] = mt_bias(repeats)
     return study
+
+
+def _reason(message: str) -> str:
+    """The gist of a SimulationError message, for a table cell."""
+    for gist in ("did not return", "wall time", "smaller than minimum", "integrator steps",
+                 "diverged"):
+        if gist in message:
+            return {"did not return": f"stuck in one step for {HARD_TIMEOUT:g} s",
+                    "wall time": f"over the {MAX_WALL_TIME:g} s budget",
+                    "smaller than minimum": "step below the minimum",
+                    "integrator steps": "over the step budget",
+                    "diverged": "diverged"}[gist]
+    return message.split(":")[0][:60]
 
 
 def markdown(study: dict) -> str:
@@ -160,13 +203,18 @@ def markdown(study: dict) -> str:
                   "| setting | ISE | Joule | max torque | steps | CPU (ms) |",
                   "|---|---|---|---|---|---|"]
         for key, runs in settings.items():
-            if any("failed" in r for r in runs.values()):
-                lines.append(f"| {key} | failed | | | | |")
-                continue
-            worst = {m: max(abs(r["errors"][m]) for r in runs.values()) for m in common.METRICS}
-            steps = sum(r["steps"] for r in runs.values())
-            cpu = 1e3 * sum(r["cpu_s"] for r in runs.values())
+            failed = [name for name, r in runs.items() if "failed" in r]
+            done = [r for r in runs.values() if "failed" not in r]
             name = f"**{key}**" if study["chosen"][controller] == key else key
+            if failed:
+                name += (f" — failed on {len(failed)} of {len(runs)} loops ({failed[0]}: "
+                         f"{_reason(runs[failed[0]]['failed'])}); the others:")
+            if not done:
+                lines.append(f"| {name} | | | | | |")
+                continue
+            worst = {m: max(abs(r["errors"][m]) for r in done) for m in common.METRICS}
+            steps = sum(r["steps"] for r in done)
+            cpu = 1e3 * sum(r["cpu_s"] for r in done)
             lines.append(f"| {name} | {worst['ise']:.1e} | {worst['joule']:.1e} | "
                          f"{worst['max_torque']:.1e} | {steps} | {cpu:.0f} |")
         lines.append("")

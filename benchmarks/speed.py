@@ -4,25 +4,31 @@ Three measurements, each against a peer timed in the same run:
 
 1. One joint loop per paper row (2R and 3R: lead 70°, MRAC with inertia
    error, LQR and twisting with friction): ``simulate(...)`` with its
-   defaults against scipy's ``solve_ivp`` with a Python right-hand side —
-   LSODA, RK45 and DOP853, each at the loosest tolerance that keeps ISE,
-   Joule and max torque within 1e-3 of the converged reference
-   (``tests/reference.py``) — in two styles: "tuned" (float arithmetic, the
-   motion's two halves solved separately so no step crosses the switch,
-   absolute tolerances scaled per state: :mod:`scipy_peer`) and "plain"
+   defaults — the first call, which builds the Diagram and compiles it, and
+   a call again, which finds the compiled loop in ``simulate``'s cache
+   (``decoupled.engines.LoopCache``) — against scipy's ``solve_ivp`` with a
+   Python right-hand side — LSODA, RK45 and DOP853, each at the loosest
+   tolerance that keeps ISE, Joule and max torque within 1e-3 of the
+   converged reference (``tests/reference.py``) — in two styles: "tuned"
+   (float arithmetic, the motion's two halves solved separately so no step
+   crosses the switch, absolute tolerances scaled per state from a pilot
+   solve made once, outside the timing: :mod:`scipy_peer`) and "plain"
    (numpy right-hand side, one solve over [0, tf] with the switch inside,
-   atol 1e-9). Calls are interleaved, median of ``--repeats``.
+   atol 1e-9). Calls are interleaved, medians of ``--repeats`` (wall and
+   CPU time).
 2. ``decoupled reproduce``: CPU time (user + sys of the command and every
-   process it waited for: workers, Graphviz) and wall time.
+   process it waited for: workers, Graphviz) and wall time; with
+   ``--baseline TREE`` the same command from another source tree (e.g. a
+   ``git archive`` of the previous version) is run alternately with it.
 3. ``decoupled validate --robot kr16 --controller lqr``'s simulation of the
    redesigned arm against a plain Drake script closing the same loop
    (:mod:`plain_drake_arm`: MultibodyPlant, one C++ MatrixGain controller,
    RK3), interleaved, median of ``--repeats``.
 
-    python benchmarks/speed.py [--repeats 5] [--out benchmarks/speed]
+    python benchmarks/speed.py [--repeats 5] [--baseline TREE] [--out benchmarks/speed]
 
-writes ``speed.json`` (every number, with the machine's conditions) and
-``speed.md`` (the tables).
+writes ``speed.json`` (every number, with the machine's conditions before
+and after) and ``speed.md`` (the tables).
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pathlib
 import resource
 import statistics
 import subprocess
@@ -44,6 +51,7 @@ import plain_drake_arm
 import scipy_peer
 from scipy.integrate import solve_ivp
 
+from decoupled.engines import LOOP_CACHE
 from decoupled.fileio import write_text
 from decoupled.simulation import simulate
 
@@ -82,7 +90,13 @@ def loop_rows(repeats: int) -> list[dict]:
     for label, kwargs in common.paper_rows().items():
         case = common.reference_case(kwargs)
         converged = common.reference.simulate_reference(case)
-        peers, functions = {}, {"simulate": lambda kwargs=kwargs: simulate(**kwargs)}
+
+        def first_call(kwargs=kwargs):
+            LOOP_CACHE.clear()  # as in a fresh process: build the Diagram, compile it
+            return simulate(**kwargs)
+
+        peers, functions = {}, {"first call": first_call,
+                                "again": lambda kwargs=kwargs: simulate(**kwargs)}
         for style, cls in (("tuned", scipy_peer.Peer), ("plain", PlainPeer)):
             peer = cls(case)
             for method in scipy_peer.METHODS:
@@ -100,25 +114,32 @@ def loop_rows(repeats: int) -> list[dict]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             timed = common.interleaved_medians(functions, repeats)
-        result = timed["simulate"][2]
+        result = timed["again"][2]
         row = {"row": label,
                "reference": {m: getattr(converged, m) for m in common.METRICS},
-               "simulate": {"wall_s": timed["simulate"][0], "cpu_s": timed["simulate"][1],
+               "simulate": {"wall_s": timed["again"][0], "cpu_s": timed["again"][1],
+                            "first_call_wall_s": timed["first call"][0],
+                            "first_call_cpu_s": timed["first call"][1],
                             "steps": result.steps,
+                            "derivative_evaluations": result.derivative_evaluations,
                             "integrator": result.parameters["integrator"],
                             "errors": common.relative_errors(result, converged)},
                "peers": peers}
         for name, (wall, cpu, _) in timed.items():
-            if name != "simulate":
+            if name not in ("first call", "again"):
                 peers[name].update(wall_s=wall, cpu_s=cpu)
         for style in ("tuned", "plain"):
             done = {k: v for k, v in peers.items() if k.startswith(style) and "wall_s" in v}
             best = min(done, key=lambda k: done[k]["wall_s"])
             row[f"fastest_{style}"] = best
             row[f"ratio_{style}"] = row["simulate"]["wall_s"] / done[best]["wall_s"]
+            row[f"ratio_{style}_cpu"] = row["simulate"]["cpu_s"] / done[best]["cpu_s"]
+            row[f"ratio_{style}_first_call"] = (row["simulate"]["first_call_wall_s"]
+                                                / done[best]["wall_s"])
         rows.append(row)
-        print(f"  {label}: simulate {1e3 * row['simulate']['wall_s']:.1f} ms, "
-              f"{row['fastest_tuned']} {1e3 * peers[row['fastest_tuned']]['wall_s']:.1f} ms",
+        print(f"  {label}: simulate {1e3 * row['simulate']['wall_s']:.1f} ms (first call "
+              f"{1e3 * row['simulate']['first_call_wall_s']:.1f}), {row['fastest_tuned']} "
+              f"{1e3 * peers[row['fastest_tuned']]['wall_s']:.1f} ms",
               file=sys.stderr, flush=True)
     return rows
 
@@ -128,19 +149,38 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def reproduce_runs(repeats: int) -> dict:
-    runs = []
-    for _ in range(repeats):
-        with tempfile.TemporaryDirectory() as out:
-            cpu0, wall0 = _children_cpu(), time.perf_counter()
-            done = subprocess.run([sys.executable, "-m", "decoupled", "reproduce", "--out", out,
-                                   "--quiet"], capture_output=True, text=True)
-            runs.append({"cpu_s": _children_cpu() - cpu0, "wall_s": time.perf_counter() - wall0,
-                         "exit_status": done.returncode})
+def _reproduce_once(tree: str | None) -> dict:
+    env = dict(os.environ)
+    if tree is not None:  # that source tree's package first on the path
+        env["PYTHONPATH"] = os.pathsep.join([tree] + [p for p in [env.get("PYTHONPATH")] if p])
+    with tempfile.TemporaryDirectory() as out:
+        cpu0, wall0 = _children_cpu(), time.perf_counter()
+        done = subprocess.run([sys.executable, "-m", "decoupled", "reproduce", "--out", out,
+                               "--quiet"], capture_output=True, text=True, env=env,
+                              cwd=tree or None)
+        return {"cpu_s": _children_cpu() - cpu0, "wall_s": time.perf_counter() - wall0,
+                "exit_status": done.returncode, "load_average_1_min": os.getloadavg()[0]}
+
+
+def _summary(runs: list[dict]) -> dict:
     return {"runs": runs, "cpu_s": statistics.median(r["cpu_s"] for r in runs),
             "wall_s": statistics.median(r["wall_s"] for r in runs),
-            "all_rows_within_tolerance": all(r["exit_status"] == 0 for r in runs),
-            "workers": len(os.sched_getaffinity(0))}
+            "all_rows_within_tolerance": all(r["exit_status"] == 0 for r in runs)}
+
+
+def reproduce_runs(repeats: int, baseline: str | None = None) -> dict:
+    """``reproduce``'s CPU and wall time; with ``baseline`` (a source tree),
+    that tree's ``reproduce`` alternately with this one."""
+    ours, theirs = [], []
+    for _ in range(repeats):
+        ours.append(_reproduce_once(None))
+        if baseline:
+            theirs.append(_reproduce_once(baseline))
+    out = _summary(ours)
+    out["workers"] = len(os.sched_getaffinity(0))
+    if baseline:
+        out["baseline"] = dict(_summary(theirs), tree=baseline)
+    return out
 
 
 def kr16(repeats: int) -> dict:
@@ -166,62 +206,91 @@ def kr16(repeats: int) -> dict:
     return out
 
 
+def _ms(seconds: float) -> str:
+    return f"{1e3 * seconds:.1f} ms"
+
+
 def markdown(data: dict) -> str:
-    c = data["conditions"]
+    c, after = data["conditions"], data.get("conditions_after", data["conditions"])
     lines = ["# Speed", "",
              f"Generated by `benchmarks/speed.py` on {c['date']}: {c['processor']}, "
-             f"{c['cpus']} CPUs, load average {c['load_average_1_5_15_min']} (1, 5, 15 min), "
-             f"Python {c['python']}, drake {c['drake']}, scipy {c['scipy']}. Median of "
-             f"{data['repeats']} interleaved runs.", "",
+             f"{c['cpus']} CPUs, load average {_load(c)} at the start and {_load(after)} at "
+             f"the end (1, 5, 15 min), Python {c['python']}, drake {c['drake']}, scipy "
+             f"{c['scipy']}. Medians of {data['repeats']} interleaved runs.", "",
              "## One joint loop: `simulate()` against scipy's `solve_ivp`", "",
              "Each peer at the loosest rtol keeping ISE, Joule and max torque within 1e-3 of "
              "converged. tuned: float RHS, the two halves solved apart, atol scaled per "
-             "state; plain: numpy RHS, one solve across the switch, atol 1e-9.", "",
-             "| loop | `simulate()` | steps | its largest error | fastest tuned scipy | ratio "
-             "| fastest plain scipy | ratio |", "|---|---|---|---|---|---|---|---|"]
+             "state (from a pilot solve made once, outside the timing); plain: numpy RHS, one "
+             "solve across the switch, atol 1e-9. `simulate()` with its defaults; \"again\": "
+             "the compiled loop taken from simulate's cache; \"first call\": building the "
+             "Diagram and compiling it too.", "",
+             "| loop | `simulate()` again | first call | steps | its largest error "
+             "| fastest tuned scipy | ratio (wall / CPU) | first call ratio "
+             "| fastest plain scipy | ratio |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in data["rows"]:
         s = r["simulate"]
         worst = max(abs(e) for e in s["errors"].values())
         t, p = r["peers"][r["fastest_tuned"]], r["peers"][r["fastest_plain"]]
         lines.append(
-            f"| {r['row']} | {1e3 * s['wall_s']:.1f} ms | {s['steps']} | {worst:.0e} | "
-            f"{r['fastest_tuned'].split()[1]} {1e3 * t['wall_s']:.1f} ms (rtol {t['rtol']:.0e}) | "
-            f"{r['ratio_tuned']:.1f}× | {r['fastest_plain'].split()[1]} {1e3 * p['wall_s']:.1f} ms "
-            f"(rtol {p['rtol']:.0e}) | {r['ratio_plain']:.1f}× |")
-    lines += ["", "ratio = `simulate()` time / the peer's (wall time; CPU times are in "
-              "speed.json). `simulate()` includes building the Diagram and compiling it.", ""]
+            f"| {r['row']} | {_ms(s['wall_s'])} | {_ms(s['first_call_wall_s'])} | "
+            f"{s['steps']} | {worst:.0e} | {r['fastest_tuned'].split()[1]} {_ms(t['wall_s'])} "
+            f"(rtol {t['rtol']:.0e}) | {r['ratio_tuned']:.1f}× / {r['ratio_tuned_cpu']:.1f}× | "
+            f"{r['ratio_tuned_first_call']:.1f}× | {r['fastest_plain'].split()[1]} "
+            f"{_ms(p['wall_s'])} (rtol {p['rtol']:.0e}) | {r['ratio_plain']:.1f}× |")
+    lines += ["", "ratio = `simulate()` time / the fastest peer's (CPU times in speed.json).", ""]
     rep = data["reproduce"]
     lines += ["## `decoupled reproduce`", "",
               f"CPU {rep['cpu_s']:.1f} s (user + sys, every process), wall {rep['wall_s']:.1f} s, "
               f"{rep['workers']} workers; runs: "
               + ", ".join(f"{r['cpu_s']:.1f} s CPU / {r['wall_s']:.1f} s wall" for r in rep["runs"])
-              + f"; all rows within tolerance: {rep['all_rows_within_tolerance']}.", ""]
+              + f"; all rows within tolerance: {rep['all_rows_within_tolerance']}."]
+    if "baseline" in rep:
+        b = rep["baseline"]
+        lines += ["", f"Baseline `{b['tree']}`, run alternately with it: CPU {b['cpu_s']:.1f} s, "
+                  f"wall {b['wall_s']:.1f} s; runs: "
+                  + ", ".join(f"{r['cpu_s']:.1f} s / {r['wall_s']:.1f} s" for r in b["runs"])
+                  + f"; all rows within tolerance: {b['all_rows_within_tolerance']}."]
+    lines.append("")
     k = data["kr16"]
     lines += ["## KR 16, LQR on every actuator: validate's arm simulation vs plain Drake", "",
               "| | simulation (AdvanceTo) | steps | derivative evaluations |", "|---|---|---|---|",
               f"| `validate --robot kr16 --controller lqr` (redesigned arm) | "
-              f"{1e3 * k['ours']['wall_s']:.1f} ms | {k['ours']['steps']} | "
+              f"{_ms(k['ours']['wall_s'])} | {k['ours']['steps']} | "
               f"{k['ours']['derivative_evaluations']} |",
               f"| plain Drake script (benchmarks/plain_drake_arm.py) | "
-              f"{1e3 * k['plain']['wall_s']:.1f} ms | {k['plain']['steps']} | "
+              f"{_ms(k['plain']['wall_s'])} | {k['plain']['steps']} | "
               f"{k['plain']['derivative_evaluations']} |", "",
               f"ratio {k['ratio']:.2f}×.", ""]
     return "\n".join(lines)
+
+
+def _load(conditions) -> str:
+    load = conditions.get("load_average_1_5_15_min")
+    return "unknown" if load is None else "/".join(f"{v:.2f}" for v in load)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--reproduce-repeats", type=int, default=3)
+    parser.add_argument("--baseline", metavar="TREE",
+                        help="also time `reproduce` from this source tree, alternately")
+    parser.add_argument("--only", choices=("loops", "kr16", "reproduce"), nargs="+",
+                        help="run only these parts, keeping the others from STEM.json")
     parser.add_argument("--out", default=str(common.HERE / "speed"),
                         help="output stem: STEM.json and STEM.md")
     args = parser.parse_args(argv)
     if args.repeats < 1 or args.reproduce_repeats < 1:
         parser.error("repeats must be at least 1")
-    data = {"repeats": args.repeats, "conditions": common.conditions()}
-    data["rows"] = loop_rows(args.repeats)
-    data["kr16"] = kr16(args.repeats)
-    data["reproduce"] = reproduce_runs(args.reproduce_repeats)
+    parts = args.only or ("loops", "kr16", "reproduce")
+    data = json.loads(pathlib.Path(args.out + ".json").read_text()) if args.only else {}
+    data.update(repeats=args.repeats, conditions=common.conditions())
+    if "loops" in parts:
+        data["rows"] = loop_rows(args.repeats)
+    if "kr16" in parts:
+        data["kr16"] = kr16(args.repeats)
+    if "reproduce" in parts:
+        data["reproduce"] = reproduce_runs(args.reproduce_repeats, args.baseline)
     data["conditions_after"] = common.conditions()
     write_text(args.out + ".json", json.dumps(data, indent=1))
     write_text(args.out + ".md", markdown(data))

@@ -2,13 +2,20 @@
 
 ``benchmarks/convergence.py`` runs every controller's loops (the paper's rows
 on both arms, with and without friction, other parameters, the 2R arm's
-second actuator) under Drake's error-controlled integrators at accuracies
-1e-4 … 1e-8 and measures ISE, Joule and max torque against the independent
+second actuator) under Drake's error-controlled integrators (explicit
+Runge–Kutta at accuracies 1e-4 … 1e-8, implicit radau3 and implicit Euler at
+1e-3 … 1e-6) and measures ISE, Joule and max torque against the independent
 scipy reference (``tests/reference.py``). :data:`DEFAULTS` holds, per
 controller, the setting with the least CPU time whose every error is within
-the study's target (1e-4); ``benchmarks/convergence.md`` has the tables and a
-test checks this table against the committed study. A controller the study
-has not seen runs with :data:`FALLBACK`.
+the study's target (5e-4: half the 1e-3 at which the speed benchmark
+compares with scipy, a twentieth of the reproduction's tightest tolerance);
+``benchmarks/convergence.md`` has the tables and a test checks this table
+against the committed study. A controller the study has not seen runs with
+:data:`FALLBACK`. The implicit integrators are never chosen: with the
+finite-difference Jacobians pydrake offers they fail on every loop with
+friction (the step shrinks below the minimum at the stick–slip
+transitions), radau3 can stay inside one step for good, and where they
+finish their errors do not fall steadily with the accuracy.
 
 Why not one setting for all: the loops differ. Drake's error control weighs
 the states in absolute terms, while the torques are gains times the small
@@ -46,13 +53,13 @@ class Integration:
 
 #: Per controller name, the study's choice (benchmarks/convergence.md).
 DEFAULTS: dict[str, Integration] = {
-    "lead": Integration("runge_kutta3", 3e-6),
-    "lqr": Integration("runge_kutta5", 3e-7),
-    "mrac": Integration("runge_kutta5", 3e-7),
-    "twisting": Integration("runge_kutta3", 1e-7),
+    "lead": Integration("runge_kutta3", 1e-5),
+    "lqr": Integration("runge_kutta5", 3e-6),
+    "mrac": Integration("runge_kutta5", 3e-6),
+    "twisting": Integration("runge_kutta3", 3e-7),
     # The PID's integral state drives the torque through ki = I ω³ (~1e7 N·m/(rad·s)
-    # on the paper's joints): absolute error control needs 1e-8 on it.
-    "pid": Integration("bogacki_shampine3", 1e-8),
+    # on the paper's joints): absolute error control needs 3e-8 on it.
+    "pid": Integration("runge_kutta5", 3e-8),
 }
 
 FALLBACK = Integration("runge_kutta3", 1e-6)

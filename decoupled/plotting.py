@@ -27,6 +27,14 @@ def place_axes(fig, *, left=0.85, right=0.2, top=0.6, bottom=0.55, hspace=0.25, 
                         bottom=bottom / height, hspace=hspace, wspace=wspace)
 
 
+def set_title(ax, text: str, **kwargs) -> None:
+    """``ax.set_title`` at a fixed height, just above the axes: placed
+    automatically, matplotlib measures every tick label of the figure to lift
+    the title over any at the top (there are none here), a quarter of the
+    time it takes to draw a figure."""
+    ax.set_title(text, y=1.0, **kwargs)
+
+
 def save(fig, path, dpi: int = 110):
     """Saves ``fig`` to ``path`` atomically and closes it."""
     with atomic_path(path) as tmp:
@@ -64,7 +72,7 @@ def tracking_figure(trace, *, title: str):
                                              height_ratios=(2, 1))
     place_axes(fig, hspace=0.08)
     _draw_tracking(ax_angle, ax_error, trace)
-    ax_angle.set_title(title, fontsize=10)
+    set_title(ax_angle, title, fontsize=10)
     _finish(ax_error)
     return fig
 
@@ -74,7 +82,7 @@ def torque_figure(trace, *, title: str, ideal_torque=None):
     fig, ax = plt.subplots(figsize=(7, 3.8))
     place_axes(fig)
     _draw_torque(ax, trace, ideal_torque)
-    ax.set_title(title, fontsize=10)
+    set_title(ax, title, fontsize=10)
     _finish(ax)
     return fig
 
@@ -87,7 +95,7 @@ def plot_tracking(trace, *, title: str, path, ideal_torque=None):
     fig, (ax_angle, ax_error, ax_torque) = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
     place_axes(fig, hspace=0.08)
     _draw_tracking(ax_angle, ax_error, trace)
-    ax_angle.set_title(title, fontsize=10)
+    set_title(ax_angle, title, fontsize=10)
     _draw_torque(ax_torque, trace, ideal_torque)
     _finish(ax_error, xlabel=False)
     _finish(ax_torque)

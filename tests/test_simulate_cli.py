@@ -5,6 +5,7 @@ import json
 import pytest
 
 from decoupled.cli import main
+from decoupled.integration import DEFAULTS
 
 
 def run_json(capsys, *argv):
@@ -88,14 +89,17 @@ def test_pid_row(capsys):
 def test_summary_names_units_and_convention(capsys):
     assert main(["simulate", "--controller", "lqr"]) == 0
     out = capsys.readouterr().out
-    for text in ("rad²·s", "N²·m²·s", "N·m", "h = 1e-05 s", "runge_kutta5, accuracy 3e-07"):
+    lqr = DEFAULTS["lqr"]
+    for text in ("rad²·s", "N²·m²·s", "N·m", "h = 1e-05 s",
+                 f"{lqr.scheme}, accuracy {lqr.accuracy:g}"):
         assert text in out
 
 
 @pytest.mark.parametrize("argv, scheme, accuracy", [
-    ([], "runge_kutta5", 3e-7),                                   # the controller's own
-    (["--accuracy", "1e-5"], "runge_kutta5", 1e-5),               # its scheme, this accuracy
-    (["--integrator", "runge_kutta3"], "runge_kutta3", 3e-7),     # this scheme, its accuracy
+    ([], DEFAULTS["lqr"].scheme, DEFAULTS["lqr"].accuracy),              # the controller's own
+    (["--accuracy", "1e-5"], DEFAULTS["lqr"].scheme, 1e-5),              # its scheme, this one
+    (["--integrator", "bogacki_shampine3"], "bogacki_shampine3",         # this scheme, its
+     DEFAULTS["lqr"].accuracy),                                          # accuracy
     (["--fixed-step", "1e-4"], "runge_kutta3", None),
 ])
 def test_integrator_flags_override_the_controllers_default(capsys, argv, scheme, accuracy):

@@ -4,6 +4,7 @@ import dataclasses
 import math
 
 import pytest
+from pydrake.systems.analysis import SimulatorConfig
 
 from decoupled.errors import InputError, SimulationError
 from decoupled.fileio import atomic_path, check_output_path, make_folder
@@ -15,9 +16,11 @@ from decoupled.systems.friction import StribeckParameters, friction_from_scale
 
 def test_step_budget_stops_a_run_and_says_so():
     # The run needs about 1100 steps: not hopeless at 800, so it goes on to the budget.
+    config = SimulatorConfig(integration_scheme="runge_kutta5", accuracy=3e-7,
+                             max_step_size=1e-2, use_error_control=True)
     with pytest.raises(SimulationError, match=r"gave up after (\d+) integrator steps "
                        r"\(budget 800, --max-steps\) at t = ") as failure:
-        simulate(controller=arm("2r").lqr, plant_inertia=0.4, max_steps=800)
+        simulate(controller=arm("2r").lqr, plant_inertia=0.4, max_steps=800, config=config)
     # Checked between chunks sized to a quarter of what is left: a small overshoot only.
     steps = int(failure.value.args[0].split("after ")[1].split()[0])
     assert 800 < steps <= 1000

@@ -13,7 +13,7 @@ from decoupled.controllers import CONTROLLERS
 from decoupled.controllers.batched import batched_controller_system
 from decoupled.errors import InputError
 from decoupled.scenarios import arm
-from decoupled.simulation import simulate
+from decoupled.simulation import default_simulator_config, simulate
 from decoupled.sweep.batch.engine import JointRun, check_steps, simulate_batch
 from decoupled.sweep.batch.loop import BatchedJointLoop
 from decoupled.sweep.batch.plant import BatchedStribeck
@@ -158,9 +158,10 @@ def _relative(a, b):
 
 
 # Every controller, refined per run, agrees with simulate() (error-controlled
-# RK3, accuracy 1e-6) within 1e-3 on the paper's joint with friction, at
-# plant inertias around the design; measured worst differences are in the
-# README (twisting's max torque, 3e-4, is simulate's own error there).
+# RK3, accuracy 1e-7: simulate's own error, up to 5e-4 at its per-controller
+# defaults, must not use up the tolerance) within 1e-3 on the paper's joint
+# with friction, at plant inertias around the design; measured worst
+# differences are in the README.
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_refined_batches_agree_with_simulate(name):
     inertias = [0.35, 0.55] if name in ("lqr", "mrac") else [0.55]
@@ -172,7 +173,8 @@ def test_refined_batches_agree_with_simulate(name):
     for run, result in zip(runs, results, strict=True):
         assert result["status"] == "ok"
         reference = simulate(controller=run.controller, plant_inertia=run.plant_inertia,
-                             design_inertia=0.4, friction=run.friction)
+                             design_inertia=0.4, friction=run.friction,
+                             config=default_simulator_config(accuracy=1e-7))
         for metric in ("ise", "joule", "max_torque"):
             assert _relative(result[metric], getattr(reference, metric)) < 1e-3, metric
 

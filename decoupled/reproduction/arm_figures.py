@@ -107,7 +107,7 @@ def overview_caption() -> str:
 def draw_overview(folder, controller: str = OVERVIEW_CONTROLLER) -> str:
     """The README's first picture: original and redesigned KR 16 and their
     per-actuator tracking errors under the same controller."""
-    from decoupled.plotting import plt, save
+    from decoupled.plotting import plt, save, set_title
     from decoupled.validation import build_decoupled_loop, simulate_arm
     from decoupled.visualization.drawing import draw_arm, legend_handles, set_equal_limits
 
@@ -139,9 +139,9 @@ def draw_overview(folder, controller: str = OVERVIEW_CONTROLLER) -> str:
     ax.axhline(0, color="k", lw=0.6)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("tracking error φ − φd (mrad)")
-    ax.set_title(f"same {CONTROLLER_NAMES.get(controller, controller)} on every actuator, "
-                 "0 → 90° in 1 s, full dynamics\nsolid: redesigned (all three coincide); "
-                 "dashed: original", fontsize=9)
+    set_title(ax, f"same {CONTROLLER_NAMES.get(controller, controller)} on every actuator, "
+              "0 → 90° in 1 s, full dynamics\nsolid: redesigned (all three coincide); "
+              "dashed: original", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, ncol=2, loc="best")
     fig.legend(handles=legend_handles(panels), loc="lower center", ncol=4, fontsize=7.5,

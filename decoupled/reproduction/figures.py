@@ -156,7 +156,7 @@ def draw_deviation_figure(trace, deviation, *, robot: str, plant_inertia: float,
     so) end and the windows searched after them (orange) begin; the spikes
     beyond the scale are marked with their values; the run's conditions are in
     the title."""
-    from decoupled.plotting import place_axes, plt, save
+    from decoupled.plotting import place_axes, plt, save, set_title
 
     number = DEVIATION_FIGURES[robot]
     t, difference = trace.time, deviation.difference
@@ -194,8 +194,8 @@ def draw_deviation_figure(trace, deviation, *, robot: str, plant_inertia: float,
     for axis, switch, (start, _) in zip(zooms, half_starts, deviation.windows):
         width = max(4 * (start - switch), 2e-3)
         axis.set_xlim(switch - 0.25 * width, switch + width)
-        axis.set_title(f"close to t = {switch:g} s: rise {1e3 * (start - switch):.2g} ms",
-                       fontsize=8.5)
+        set_title(axis, f"close to t = {switch:g} s: rise {1e3 * (start - switch):.2g} ms",
+                  fontsize=8.5)
         axis.set_xlabel("time (s)")
         axis.tick_params(labelsize=7.5)
     ax.set_xlabel("time (s)")
@@ -203,9 +203,9 @@ def draw_deviation_figure(trace, deviation, *, robot: str, plant_inertia: float,
     zooms[0].set_ylabel("torque difference (N·m)")
     conditions = _run_conditions(plant_inertia=plant_inertia, design_inertia=design_inertia,
                                  friction_scale=friction_scale)
-    ax.set_title(f"Fig. {number}: modified twisting, actuator minus ideal torque, decoupled "
-                 f"{robot.upper()}\n{conditions}; μ = {controller.mu:g}, ν = {controller.nu:g}, "
-                 f"ε = {controller.epsilon:g}", fontsize=10)
+    set_title(ax, f"Fig. {number}: modified twisting, actuator minus ideal torque, decoupled "
+              f"{robot.upper()}\n{conditions}; μ = {controller.mu:g}, ν = {controller.nu:g}, "
+              f"ε = {controller.epsilon:g}", fontsize=10)
     ax.legend(loc="lower right", fontsize=7, ncol=2)
     name = figure_name(number, f"twisting_{robot}_torque_deviation")
     save(fig, folder / name)
@@ -237,7 +237,7 @@ def static_caption(key: str) -> str:
 
 def draw_profile(folder) -> str:
     """Fig. 5: the bang-bang profile of eq. (18)."""
-    from decoupled.plotting import DEG, place_axes, plt, save
+    from decoupled.plotting import DEG, place_axes, plt, save, set_title
 
     p = PAPER_PROFILE
     t = np.linspace(-0.05 * p.t_f, 1.1 * p.t_f, 1201)
@@ -252,9 +252,9 @@ def draw_profile(folder) -> str:
     axes[2].plot(t, theta_ddot, color="tab:green")
     axes[2].set_ylabel("θ̈d (rad/s²)")
     axes[2].set_xlabel("time (s)")
-    axes[0].set_title(f"Fig. 5: bang-bang profile, eq. (18)\n{math.degrees(p.theta_0):g}° → "
-                      f"{math.degrees(p.theta_f):g}° in {p.t_f:g} s, θ̈d = ±{p.acceleration:.4g} rad/s²",
-                      fontsize=10)
+    set_title(axes[0], f"Fig. 5: bang-bang profile, eq. (18)\n{math.degrees(p.theta_0):g}° → "
+              f"{math.degrees(p.theta_f):g}° in {p.t_f:g} s, θ̈d = ±{p.acceleration:.4g} rad/s²",
+              fontsize=10)
     for ax in axes:
         ax.grid(True, alpha=0.3)
     name = figure_name(5, "bang_bang_profile")
@@ -264,7 +264,7 @@ def draw_profile(folder) -> str:
 
 def draw_bode(folder, robot: str = "2r") -> str:
     """Fig. 6: Bode plot of Gc(s)/(I s²) at φm = 70°, real crossover and margin marked."""
-    from decoupled.plotting import place_axes, plt, save
+    from decoupled.plotting import place_axes, plt, save, set_title
 
     a = arm(robot)
     design = a.lead.design(a.design_inertia)
@@ -303,9 +303,9 @@ def draw_bode(folder, robot: str = "2r") -> str:
                   va="center", fontsize=9)
     ax_mag.legend(loc="lower left", fontsize=8)
     ax_phase.legend(loc="lower left", fontsize=8)
-    ax_mag.set_title(f"Fig. 6: open loop L(s) = Gc(s) / (I s²) of the paper's lead design\n"
-                     f"φm = {design.phase_lead_deg:g}°, K0 = {design.gain:g} N·m/rad, "
-                     f"I = {inertia:g} kg·m² ({robot.upper()})", fontsize=10)
+    set_title(ax_mag, f"Fig. 6: open loop L(s) = Gc(s) / (I s²) of the paper's lead design\n"
+              f"φm = {design.phase_lead_deg:g}°, K0 = {design.gain:g} N·m/rad, "
+              f"I = {inertia:g} kg·m² ({robot.upper()})", fontsize=10)
     name = figure_name(6, f"lead_bode_{robot}")
     save(fig, folder / name)
     return name
@@ -314,7 +314,7 @@ def draw_bode(folder, robot: str = "2r") -> str:
 def draw_friction(folder) -> str:
     """Fig. 15: the Stribeck friction curve of eq. (30), 2R coefficients, with
     the speeds the paper's motion reaches marked (and a close-up of them)."""
-    from decoupled.plotting import place_axes, plt, save
+    from decoupled.plotting import place_axes, plt, save, set_title
 
     friction = StribeckParameters()
     profile = PAPER_PROFILE
@@ -334,7 +334,7 @@ def draw_friction(folder) -> str:
         ax.grid(True, alpha=0.3)
     ax_all.set_ylabel("friction torque τf (N·m)")
     ax_all.legend(loc="lower right", fontsize=8)
-    ax_motion.set_title("close-up: the motion's speeds", fontsize=9)
+    set_title(ax_motion, "close-up: the motion's speeds", fontsize=9)
     fig.suptitle("Fig. 15: Stribeck friction, eq. (30), 2R coefficients (3R: × 30); the plant "
                  f"subtracts τf, so friction opposes motion\nthe paper's motion "
                  f"{math.degrees(profile.theta_0):g}° → {math.degrees(profile.theta_f):g}° in "

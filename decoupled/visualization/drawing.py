@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from decoupled.errors import InputError
-from decoupled.plotting import plt, save
+from decoupled.plotting import plt, save, set_title
 from decoupled.visualization.scene import DEFAULT_RGBA, ArmScene
 
 DEFAULT_VIEW = (22.0, -58.0)
@@ -141,7 +141,8 @@ def _view_direction(view) -> np.ndarray:
 
 
 def _faces(scene: ArmScene, view) -> tuple[list[np.ndarray], list[tuple]]:
-    """World-frame polygons facing the camera, with Lambert-shaded colours."""
+    """World-frame polygons facing the camera, with Lambert-shaded colours
+    (every shape's quads at once, in numpy)."""
     eye = _view_direction(view)
     light = eye + np.array([0.0, 0.0, 0.8])
     light /= np.linalg.norm(light)
@@ -149,25 +150,24 @@ def _faces(scene: ArmScene, view) -> tuple[list[np.ndarray], list[tuple]]:
     for placed in scene.shapes():
         X = placed.X_WG
         R, p = X.rotation().matrix(), X.translation()
-        local = tessellate(placed.shape)
-        centre = R @ np.mean(np.vstack(local), axis=0) + p
-        for polygon in local:
-            world = polygon @ R.T + p
-            normal = np.cross(world[1] - world[0], world[2] - world[0])
-            if np.linalg.norm(normal) == 0 and len(world) > 3:
-                normal = np.cross(world[2] - world[0], world[3] - world[0])
-            length = np.linalg.norm(normal)
-            if length == 0:
-                continue
-            normal /= length
-            if normal @ (world.mean(axis=0) - centre) < 0:
-                normal = -normal
-            if normal @ eye <= 0:
-                continue  # back face of a convex shape
-            shade = 0.42 + 0.58 * max(0.0, float(normal @ light))
-            r, g, b, a = placed.rgba
-            colours.append((min(1, r * shade), min(1, g * shade), min(1, b * shade), a))
-            polygons.append(world)
+        local = np.array(tessellate(placed.shape))  # quads: k × 4 × 3
+        centre = R @ np.mean(local.reshape(-1, 3), axis=0) + p
+        world = local @ R.T + p
+        normal = np.cross(world[:, 1] - world[:, 0], world[:, 2] - world[:, 0])
+        # A fan's quad repeats a vertex: its first two edges may be parallel.
+        degenerate = np.linalg.norm(normal, axis=1) == 0
+        normal[degenerate] = np.cross(world[degenerate, 2] - world[degenerate, 0],
+                                      world[degenerate, 3] - world[degenerate, 0])
+        length = np.linalg.norm(normal, axis=1)
+        keep = length > 0
+        normal[keep] /= length[keep, None]
+        outward = np.einsum("ij,ij->i", normal, world.mean(axis=1) - centre) >= 0
+        normal[~outward] *= -1
+        keep &= normal @ eye > 0  # back faces of a convex shape are hidden
+        shade = 0.42 + 0.58 * np.maximum(0.0, normal[keep] @ light)
+        r, g, b, a = placed.rgba
+        colours += [(min(1, r * s), min(1, g * s), min(1, b * s), a) for s in shade.tolist()]
+        polygons += list(world[keep])
     return polygons, colours
 
 
@@ -227,7 +227,7 @@ def draw_arm(ax, panel: Panel, *, view=DEFAULT_VIEW) -> list[np.ndarray]:
     ax.set_zlabel("z (m)", fontsize=8, labelpad=-4)
     ax.tick_params(labelsize=6, pad=-2)
     if panel.title:
-        ax.set_title(panel.title, fontsize=9)
+        set_title(ax, panel.title, fontsize=9)
     return points
 
 
