@@ -227,7 +227,7 @@ def markdown(data: dict) -> str:
              "| loop | `simulate()` again | first call | steps | its largest error "
              "| fastest tuned scipy | ratio (wall / CPU) | first call ratio "
              "| fastest plain scipy | ratio |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in data["rows"]:
+    for r in data.get("rows", []):
         s = r["simulate"]
         worst = max(abs(e) for e in s["errors"].values())
         t, p = r["peers"][r["fastest_tuned"]], r["peers"][r["fastest_plain"]]
@@ -238,20 +238,22 @@ def markdown(data: dict) -> str:
             f"{r['ratio_tuned_first_call']:.1f}× | {r['fastest_plain'].split()[1]} "
             f"{_ms(p['wall_s'])} (rtol {p['rtol']:.0e}) | {r['ratio_plain']:.1f}× |")
     lines += ["", "ratio = `simulate()` time / the fastest peer's (CPU times in speed.json).", ""]
-    rep = data["reproduce"]
-    lines += ["## `decoupled reproduce`", "",
+    rep = data.get("reproduce")
+    lines += [] if rep is None else ["## `decoupled reproduce`", "",
               f"CPU {rep['cpu_s']:.1f} s (user + sys, every process), wall {rep['wall_s']:.1f} s, "
               f"{rep['workers']} workers; runs: "
               + ", ".join(f"{r['cpu_s']:.1f} s CPU / {r['wall_s']:.1f} s wall" for r in rep["runs"])
               + f"; all rows within tolerance: {rep['all_rows_within_tolerance']}."]
-    if "baseline" in rep:
+    if rep is not None and "baseline" in rep:
         b = rep["baseline"]
         lines += ["", f"Baseline `{b['tree']}`, run alternately with it: CPU {b['cpu_s']:.1f} s, "
                   f"wall {b['wall_s']:.1f} s; runs: "
                   + ", ".join(f"{r['cpu_s']:.1f} s / {r['wall_s']:.1f} s" for r in b["runs"])
                   + f"; all rows within tolerance: {b['all_rows_within_tolerance']}."]
     lines.append("")
-    k = data["kr16"]
+    k = data.get("kr16")
+    if k is None:
+        return "\n".join(lines)
     lines += ["## KR 16, LQR on every actuator: validate's arm simulation vs plain Drake", "",
               "| | simulation (AdvanceTo) | steps | derivative evaluations |", "|---|---|---|---|",
               f"| `validate --robot kr16 --controller lqr` (redesigned arm) | "
@@ -283,7 +285,8 @@ def main(argv=None) -> int:
     if args.repeats < 1 or args.reproduce_repeats < 1:
         parser.error("repeats must be at least 1")
     parts = args.only or ("loops", "kr16", "reproduce")
-    data = json.loads(pathlib.Path(args.out + ".json").read_text()) if args.only else {}
+    previous = pathlib.Path(args.out + ".json")
+    data = json.loads(previous.read_text()) if args.only and previous.exists() else {}
     data.update(repeats=args.repeats, conditions=common.conditions())
     if "loops" in parts:
         data["rows"] = loop_rows(args.repeats)

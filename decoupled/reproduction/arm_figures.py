@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from decoupled.integration import default_config, default_integration
 from decoupled.reproduction.figures import caption, figure_name
 
 #: Configurations drawn (deg): enough of every joint turned to show the arm in 3-D.
@@ -94,14 +95,17 @@ OVERVIEW_CONTROLLER = "lead"
 
 
 def overview_caption() -> str:
+    integration = default_integration(OVERVIEW_CONTROLLER)
     return ("The project in one picture: the KUKA KR 16 as built (left) and redesigned for "
             "control (middle: counterweights in blue, motor 3 on joint 2's axis), and the "
             "tracking errors of the same per-joint lead compensator (the paper's φm = 70° "
             "design, redesigned for each actuator's inertia) on each, closed around the full "
-            "multibody dynamics (right; as `decoupled validate --robot kr16 --controller "
-            "lead`). On the redesign the three actuators' errors coincide: each is the same "
-            "double-integrator loop. On the original, gravity and coupling make joints 2 and 3 "
-            "lag and sag (no integral action holds them).")
+            "multibody dynamics (right; the loops of `decoupled validate --robot kr16 "
+            f"--controller lead`, integrated with the lead compensator's own default, "
+            f"{integration.scheme} at accuracy {integration.accuracy:g}, where validate's "
+            "tighter default draws the same curves). On the redesign the three actuators' "
+            "errors coincide: each is the same double-integrator loop. On the original, gravity "
+            "and coupling make joints 2 and 3 lag and sag (no integral action holds them).")
 
 
 def draw_overview(folder, controller: str = OVERVIEW_CONTROLLER) -> str:
@@ -117,7 +121,9 @@ def draw_overview(folder, controller: str = OVERVIEW_CONTROLLER) -> str:
     for label, model, coupled in (("original", "kr16_original", True),
                                   ("redesigned", "kr16_decoupled", False)):
         loop = build_decoupled_loop(model, controller, gains="3r", allow_coupled=coupled)
-        traces[label] = simulate_arm(loop=loop).trace
+        # The controller's own default integrator: a figure needs no more (the
+        # curves of validate's RK3 at 1e-6 are the same to a few 1e-7), at half the steps.
+        traces[label] = simulate_arm(loop=loop, config=default_config(controller)).trace
     fig = plt.figure(figsize=(14, 5.0))
     grid = fig.add_gridspec(1, 3, width_ratios=(1, 1, 1.3))
     points = []
