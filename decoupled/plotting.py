@@ -6,7 +6,9 @@ atomically (see :mod:`decoupled.fileio`).
 
 from __future__ import annotations
 
+import contextlib
 import math
+import warnings
 
 import matplotlib
 
@@ -36,10 +38,26 @@ def set_title(ax, text: str, **kwargs) -> None:
 
 
 def save(fig, path, dpi: int = 110):
-    """Saves ``fig`` to ``path`` atomically and closes it."""
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
+    """Saves ``fig`` to ``path`` atomically and closes it (also when saving fails).
+
+    A character that the font lacks (e.g. in a name from the user's URDF) is
+    drawn as a box, not reported as a warning."""
+    try:
+        with atomic_path(path) as tmp, warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r"Glyph \d+ .* missing from")
+            fig.savefig(tmp, dpi=dpi)
+    finally:
+        plt.close(fig)
+
+
+@contextlib.contextmanager
+def closed_on_error(fig):
+    """Closes ``fig`` if drawing it fails, so that no figure outlives an error."""
+    try:
+        yield fig
+    except BaseException:
+        plt.close(fig)
+        raise
 
 
 def _finish(ax, xlabel=True):
@@ -92,10 +110,12 @@ def plot_tracking(trace, *, title: str, path, ideal_torque=None):
 
     ``ideal_torque``, if given, is I·θ̈d at ``trace.time`` (N·m), drawn dashed.
     """
-    fig, (ax_angle, ax_error, ax_torque) = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
-    place_axes(fig, hspace=0.08)
+    lines = title.count("\n") + 1
+    fig, (ax_angle, ax_error, ax_torque) = plt.subplots(
+        3, 1, figsize=(7, 7.5 + 0.15 * max(lines - 2, 0)), sharex=True)
+    place_axes(fig, hspace=0.08, top=0.35 + 0.15 * lines)
     _draw_tracking(ax_angle, ax_error, trace)
-    set_title(ax_angle, title, fontsize=10)
+    set_title(ax_angle, title, fontsize=10 if lines <= 2 else 8.5)
     _draw_torque(ax_torque, trace, ideal_torque)
     _finish(ax_error, xlabel=False)
     _finish(ax_torque)

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from decoupled.errors import InputError
-from decoupled.plotting import plt, save, set_title
+from decoupled.plotting import closed_on_error, plt, save, set_title
 from decoupled.visualization.scene import DEFAULT_RGBA, ArmScene
 
 DEFAULT_VIEW = (22.0, -58.0)
@@ -43,6 +43,12 @@ class Panel:
 
 # Tessellation: convex polygons (k × 3 arrays) in the shape's frame -----------
 
+
+
+def printable(text: str) -> str:
+    """``text`` with characters no font draws (controls) replaced by "?": names
+    come from the user's URDF."""
+    return "".join(c if c.isprintable() else "?" for c in str(text))
 
 def _ring(radius: float, z: float, n: int = _SEGMENTS) -> np.ndarray:
     angle = np.linspace(0, 2 * math.pi, n, endpoint=False)
@@ -206,7 +212,8 @@ def draw_arm(ax, panel: Panel, *, view=DEFAULT_VIEW) -> list[np.ndarray]:
         ends = np.array([axis.origin - half * axis.direction, axis.origin + half * axis.direction])
         ax.plot(*ends.T, color="black", lw=1.0, ls="-.", zorder=6)
         # Named at the negative end: the positive one often lands on the next joint.
-        ax.text(*(ends[0] - 0.03 * size * axis.direction), axis.name, fontsize=7, zorder=7,
+        ax.text(*(ends[0] - 0.03 * size * axis.direction), printable(axis.name), fontsize=7,
+                zorder=7,
                 ha="center", va="center")
         points.append(ends)
     coms = scene.centres_of_mass()
@@ -227,7 +234,7 @@ def draw_arm(ax, panel: Panel, *, view=DEFAULT_VIEW) -> list[np.ndarray]:
     ax.set_zlabel("z (m)", fontsize=8, labelpad=-4)
     ax.tick_params(labelsize=6, pad=-2)
     if panel.title:
-        set_title(ax, panel.title, fontsize=9)
+        set_title(ax, printable(panel.title), fontsize=9)
     return points
 
 
@@ -274,24 +281,26 @@ def draw_arms(panels, *, path, title: str | None = None, view=DEFAULT_VIEW,
         raise InputError("nothing to draw")
     width = max(panel_size * len(panels), 7.2)
     fig = plt.figure(figsize=(width, panel_size + 1.1))
-    all_points = []
-    axes = []
-    for i, panel in enumerate(panels):
-        ax = fig.add_subplot(1, len(panels), i + 1, projection="3d", computed_zorder=False)
-        all_points += draw_arm(ax, panel, view=view)
-        axes.append(ax)
-    # One scale for every panel, so that sizes compare.
-    points = np.vstack(all_points)
-    for ax in axes:
-        set_equal_limits(ax, points)
-    handles = legend_handles(panels)
-    fig.legend(handles=handles, loc="lower center", ncol=min(4 if len(panels) > 1 else 2,
-                                                              len(handles)),
-               fontsize=7.5, frameon=False)
-    if title:
-        fig.suptitle(title, fontsize=10.5)
-    if note:
-        fig.text(0.01, 0.005, note, fontsize=6.5, color="0.35", ha="left", va="bottom")
-    fig.subplots_adjust(left=0.0, right=1.0, top=0.86, bottom=0.14, wspace=0.02)
+    with closed_on_error(fig):
+        all_points = []
+        axes = []
+        for i, panel in enumerate(panels):
+            ax = fig.add_subplot(1, len(panels), i + 1, projection="3d", computed_zorder=False)
+            all_points += draw_arm(ax, panel, view=view)
+            axes.append(ax)
+        # One scale for every panel, so that sizes compare.
+        points = np.vstack(all_points)
+        for ax in axes:
+            set_equal_limits(ax, points)
+        handles = legend_handles(panels)
+        fig.legend(handles=handles, loc="lower center", ncol=min(4 if len(panels) > 1 else 2,
+                                                                  len(handles)),
+                   fontsize=7.5, frameon=False)
+        if title:
+            fig.suptitle(printable(title), fontsize=10.5)
+        if note:
+            fig.text(0.01, 0.005, printable(note), fontsize=6.5, color="0.35", ha="left",
+                     va="bottom")
+        fig.subplots_adjust(left=0.0, right=1.0, top=0.86, bottom=0.14, wspace=0.02)
     save(fig, path)
     return path
