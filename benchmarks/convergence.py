@@ -8,8 +8,11 @@ error-controlled Drake integrator — explicit ``runge_kutta3``,
 ``radau3`` and ``implicit_euler`` (finite-difference Jacobians, the only
 choice pydrake 1.51 offers) at 1e-3 … 1e-6 — and the relative errors of ISE,
 Joule and max torque against the scipy reference are recorded with the
-steps and the CPU time (the loop compiled once per loop, as ``simulate``
-caches it: the time is the run's). The chosen setting of a controller is the
+steps and the CPU time of the ``simulate`` call (median of ``--repeats``;
+it includes building and compiling the loop, ~10 ms per loop on this
+machine, the same for every setting of a loop, so it does not change the
+choice; the committed study's times were taken with the compiled loop
+reused and are the runs' alone). The chosen setting of a controller is the
 one with the least total CPU time whose every error on every loop is within
 :data:`TARGET` (:func:`choose`); ``decoupled.integration.DEFAULTS`` must
 hold that choice (a test checks it against the committed JSON).

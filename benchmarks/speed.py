@@ -4,12 +4,10 @@ Three measurements, each against a peer timed in the same run:
 
 1. One joint loop per paper row (2R and 3R: lead 70°, MRAC with inertia
    error, LQR and twisting with friction): ``simulate(...)`` with its
-   defaults — the first call, which builds the Diagram and compiles it, and
-   a call again, which finds the compiled loop in ``simulate``'s cache
-   (``decoupled.engines.LoopCache``) — against scipy's ``solve_ivp`` with a
-   Python right-hand side — LSODA, RK45 and DOP853, each at the loosest
-   tolerance that keeps ISE, Joule and max torque within 1e-3 of the
-   converged reference (``tests/reference.py``) — in two styles: "tuned"
+   defaults (each call builds the Diagram, compiles it and runs it) against
+   scipy's ``solve_ivp`` with a Python right-hand side — LSODA, RK45 and
+   DOP853, each at the loosest tolerance that keeps ISE, Joule and max
+   torque within 1e-3 of the converged reference (``tests/reference.py``) — in two styles: "tuned"
    (float arithmetic, the motion's two halves solved separately so no step
    crosses the switch, absolute tolerances scaled per state from a pilot
    solve made once, outside the timing: :mod:`scipy_peer`) and "plain"
@@ -51,7 +49,6 @@ import plain_drake_arm
 import scipy_peer
 from scipy.integrate import solve_ivp
 
-from decoupled.engines import LOOP_CACHE
 from decoupled.fileio import write_text
 from decoupled.simulation import simulate
 
@@ -90,13 +87,7 @@ def loop_rows(repeats: int) -> list[dict]:
     for label, kwargs in common.paper_rows().items():
         case = common.reference_case(kwargs)
         converged = common.reference.simulate_reference(case)
-
-        def first_call(kwargs=kwargs):
-            LOOP_CACHE.clear()  # as in a fresh process: build the Diagram, compile it
-            return simulate(**kwargs)
-
-        peers, functions = {}, {"first call": first_call,
-                                "again": lambda kwargs=kwargs: simulate(**kwargs)}
+        peers, functions = {}, {"simulate": lambda kwargs=kwargs: simulate(**kwargs)}
         for style, cls in (("tuned", scipy_peer.Peer), ("plain", PlainPeer)):
             peer = cls(case)
             for method in scipy_peer.METHODS:
@@ -114,19 +105,17 @@ def loop_rows(repeats: int) -> list[dict]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             timed = common.interleaved_medians(functions, repeats)
-        result = timed["again"][2]
+        result = timed["simulate"][2]
         row = {"row": label,
                "reference": {m: getattr(converged, m) for m in common.METRICS},
-               "simulate": {"wall_s": timed["again"][0], "cpu_s": timed["again"][1],
-                            "first_call_wall_s": timed["first call"][0],
-                            "first_call_cpu_s": timed["first call"][1],
+               "simulate": {"wall_s": timed["simulate"][0], "cpu_s": timed["simulate"][1],
                             "steps": result.steps,
                             "derivative_evaluations": result.derivative_evaluations,
                             "integrator": result.parameters["integrator"],
                             "errors": common.relative_errors(result, converged)},
                "peers": peers}
         for name, (wall, cpu, _) in timed.items():
-            if name not in ("first call", "again"):
+            if name != "simulate":
                 peers[name].update(wall_s=wall, cpu_s=cpu)
         for style in ("tuned", "plain"):
             done = {k: v for k, v in peers.items() if k.startswith(style) and "wall_s" in v}
@@ -134,11 +123,9 @@ def loop_rows(repeats: int) -> list[dict]:
             row[f"fastest_{style}"] = best
             row[f"ratio_{style}"] = row["simulate"]["wall_s"] / done[best]["wall_s"]
             row[f"ratio_{style}_cpu"] = row["simulate"]["cpu_s"] / done[best]["cpu_s"]
-            row[f"ratio_{style}_first_call"] = (row["simulate"]["first_call_wall_s"]
-                                                / done[best]["wall_s"])
         rows.append(row)
-        print(f"  {label}: simulate {1e3 * row['simulate']['wall_s']:.1f} ms (first call "
-              f"{1e3 * row['simulate']['first_call_wall_s']:.1f}), {row['fastest_tuned']} "
+        print(f"  {label}: simulate {1e3 * row['simulate']['wall_s']:.1f} ms, "
+              f"{row['fastest_tuned']} "
               f"{1e3 * peers[row['fastest_tuned']]['wall_s']:.1f} ms",
               file=sys.stderr, flush=True)
     return rows
@@ -221,22 +208,21 @@ def markdown(data: dict) -> str:
              "Each peer at the loosest rtol keeping ISE, Joule and max torque within 1e-3 of "
              "converged. tuned: float RHS, the two halves solved apart, atol scaled per "
              "state (from a pilot solve made once, outside the timing); plain: numpy RHS, one "
-             "solve across the switch, atol 1e-9. `simulate()` with its defaults; \"again\": "
-             "the compiled loop taken from simulate's cache; \"first call\": building the "
-             "Diagram and compiling it too.", "",
-             "| loop | `simulate()` again | first call | steps | its largest error "
-             "| fastest tuned scipy | ratio (wall / CPU) | first call ratio "
-             "| fastest plain scipy | ratio |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "solve across the switch, atol 1e-9. `simulate()` with its defaults, building the "
+             "Diagram and compiling it in every call.", "",
+             "| loop | `simulate()` | steps | its largest error "
+             "| fastest tuned scipy | ratio (wall / CPU) "
+             "| fastest plain scipy | ratio (wall / CPU) |", "|---|---|---|---|---|---|---|---|"]
     for r in data.get("rows", []):
         s = r["simulate"]
         worst = max(abs(e) for e in s["errors"].values())
         t, p = r["peers"][r["fastest_tuned"]], r["peers"][r["fastest_plain"]]
         lines.append(
-            f"| {r['row']} | {_ms(s['wall_s'])} | {_ms(s['first_call_wall_s'])} | "
+            f"| {r['row']} | {_ms(s['wall_s'])} | "
             f"{s['steps']} | {worst:.0e} | {r['fastest_tuned'].split()[1]} {_ms(t['wall_s'])} "
             f"(rtol {t['rtol']:.0e}) | {r['ratio_tuned']:.1f}× / {r['ratio_tuned_cpu']:.1f}× | "
-            f"{r['ratio_tuned_first_call']:.1f}× | {r['fastest_plain'].split()[1]} "
-            f"{_ms(p['wall_s'])} (rtol {p['rtol']:.0e}) | {r['ratio_plain']:.1f}× |")
+            f"{r['fastest_plain'].split()[1]} {_ms(p['wall_s'])} (rtol {p['rtol']:.0e}) | "
+            f"{r['ratio_plain']:.1f}× / {r['ratio_plain_cpu']:.1f}× |")
     lines += ["", "ratio = `simulate()` time / the fastest peer's (CPU times in speed.json).", ""]
     rep = data.get("reproduce")
     lines += [] if rep is None else ["## `decoupled reproduce`", "",

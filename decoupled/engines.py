@@ -9,11 +9,6 @@
 
 Both return a :class:`LoopRun`; both advance through
 :func:`decoupled.stepping.advance` (step budget, minimum step, finite state).
-Building a loop's Diagram and compiling it take a few milliseconds, more than
-a short run itself: :class:`LoopCache` keeps the most recently compiled
-loops by the numbers that define them, so that running the same loop again
-(another integrator, duration or step budget; a benchmark's repeats) starts
-at once (:func:`decoupled.simulation.simulate` uses :data:`LOOP_CACHE`).
 :func:`run_arm_loop` does the same for an arm's per-actuator loop
 (:class:`decoupled.compiled.CompiledArmLoop`: the ``MultibodyPlant`` and one
 C++ system for everything else), returning an :class:`ArmRun`.
@@ -21,9 +16,7 @@ C++ system for everything else), returning an :class:`ArmRun`.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
-from collections.abc import Callable, Hashable
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -74,75 +67,6 @@ class LoopRun:
     signals: dict | None = None
 
 
-class CachedLoop:
-    """A joint loop built once: its controller system, its ``JointLoop`` and,
-    made on first use, its compiled copies (with and without recording)."""
-
-    def __init__(self, system, loop):
-        self.system = system
-        self.loop = loop
-        self._compiled: dict[bool, CompiledLoop] = {}
-
-    def compiled(self, record: bool) -> CompiledLoop:
-        """The loop compiled (:class:`CompiledLoop`), flattened only once for
-        both values of ``record``."""
-        if record not in self._compiled:
-            other = next(iter(self._compiled.values()), None)
-            self._compiled[record] = CompiledLoop(
-                self.loop, record=record, flat=None if other is None else other.flat)
-        return self._compiled[record]
-
-
-class LoopCache:
-    """The ``size`` most recently used joint loops, by a key of the numbers that
-    define their equations.
-
-    A compiled loop holds no run's state (each run has its own ``Simulator``
-    and context), so a loop taken from the cache gives the numbers of a fresh
-    one, bit for bit. The key must capture everything the loop is built from
-    (``simulate`` uses the controller's parameters, both inertias, the
-    profile, the friction and the friction sign); an unhashable key is not
-    cached.
-    """
-
-    def __init__(self, size: int = 32):
-        if size < 0:
-            raise InputError(f"cache size must be >= 0, got {size}")
-        self.size = size
-        self._entries: collections.OrderedDict = collections.OrderedDict()
-        self.hits = self.misses = 0
-
-    def get(self, key: Hashable, build: Callable[[], tuple]) -> CachedLoop:
-        """The entry of ``key``, or ``CachedLoop(*build())`` (then kept)."""
-        try:
-            entry = self._entries.get(key)
-        except TypeError:  # unhashable: build, do not keep
-            self.misses += 1
-            return CachedLoop(*build())
-        if entry is not None:
-            self.hits += 1
-            self._entries.move_to_end(key)
-            return entry
-        self.misses += 1
-        entry = CachedLoop(*build())
-        if self.size:
-            self._entries[key] = entry
-            while len(self._entries) > self.size:
-                self._entries.popitem(last=False)
-        return entry
-
-    def clear(self) -> None:
-        self._entries.clear()
-        self.hits = self.misses = 0
-
-    def __len__(self) -> int:
-        return len(self._entries)
-
-
-LOOP_CACHE = LoopCache()
-"""The cache :func:`decoupled.simulation.simulate` compiles through (per process)."""
-
-
 def check_engine(engine: str) -> str:
     if engine not in ENGINES:
         raise InputError(f"unknown engine {engine!r}; choose " + " or ".join(ENGINES))
@@ -152,28 +76,17 @@ def check_engine(engine: str) -> str:
 def run_loop(loop, *, engine: str = "compiled", duration: float, config: SimulatorConfig,
              record: bool = False, max_steps: int = DEFAULT_MAX_STEPS,
              max_wall_time: float = DEFAULT_MAX_WALL_TIME,
-             what: str = "simulation", compiled: CompiledLoop | None = None) -> LoopRun:
+             what: str = "simulation") -> LoopRun:
     """Runs ``loop`` from its default state over [0, duration] (s).
-
-    With the "compiled" engine, ``compiled`` is ``loop`` already compiled
-    (with the same ``record``; e.g. from :class:`LoopCache`), else it is
-    compiled here. The "diagram" engine adds ``loop`` to a new Diagram, which
-    a Drake system allows once: pass a fresh loop each time.
 
     Raises:
         InputError: on an unknown engine, or a loop that cannot be compiled.
         SimulationError: as :func:`decoupled.stepping.advance`.
     """
-    check_engine(engine)
-    if compiled is not None and compiled.record != record:
-        raise InputError(f"the compiled loop was made with record={compiled.record}, "
-                         f"the run asks for record={record}")
-    if engine == "diagram":
-        return _run_diagram(loop, duration=duration, config=config, record=record,
-                            max_steps=max_steps, max_wall_time=max_wall_time, what=what)
-    return _run_compiled(compiled or CompiledLoop(loop, record=record), loop,
-                         duration=duration, config=config, record=record,
-                         max_steps=max_steps, max_wall_time=max_wall_time, what=what)
+    run = {"compiled": _run_compiled, "diagram": _run_diagram}[check_engine(engine)]
+    return run(loop, duration=duration, config=config, record=record, max_steps=max_steps,
+               max_wall_time=max_wall_time,
+               what=what)
 
 
 def _statistics(simulator) -> dict:
@@ -209,8 +122,9 @@ def _run_diagram(loop, *, duration, config, record, max_steps, max_wall_time,
                    wall_time=wall_time, signals=signals, **_statistics(simulator))
 
 
-def _run_compiled(compiled, loop, *, duration, config, record, max_steps, max_wall_time,
+def _run_compiled(loop, *, duration, config, record, max_steps, max_wall_time,
                   what) -> LoopRun:
+    compiled = CompiledLoop(loop, record=record)
     simulator = Simulator(compiled)
     ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()

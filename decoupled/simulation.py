@@ -28,7 +28,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from decoupled import controllers
 from decoupled.controllers import ControllerParameters
-from decoupled.engines import LOOP_CACHE, check_engine, run_loop
+from decoupled.engines import check_engine, run_loop
 from decoupled.errors import InputError, SimulationError
 from decoupled.integration import default_config
 from decoupled.loop import JointLoop
@@ -187,21 +187,13 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
     spec.check_integration(controller, config)
     check_duration(duration, config.max_step_size, max_steps, f"{name} simulation")
 
-    def build():
-        system = spec.build(controller, design_inertia)
-        return system, JointLoop(system, plant_inertia=plant_inertia, profile=profile,
-                                 friction=friction, friction_as_printed=friction_as_printed)
-
-    if engine == "compiled":
-        # Built and compiled once per set of numbers (decoupled.engines.LoopCache).
-        entry = LOOP_CACHE.get((name, controller, design_inertia, plant_inertia, profile,
-                                friction, friction_as_printed), build)
-        system, loop, compiled = entry.system, entry.loop, entry.compiled(record)
-    else:  # a Diagram can be run (added to a diagram) once: a fresh loop each time
-        (system, loop), compiled = build(), None
+    system = spec.build(controller, design_inertia)
+    loop = JointLoop(system,
+                     plant_inertia=plant_inertia, profile=profile, friction=friction,
+                     friction_as_printed=friction_as_printed)
     run = run_loop(loop, engine=engine, duration=duration, config=config, record=record,
                    max_steps=max_steps, max_wall_time=max_wall_time,
-                   what=f"{name} simulation", compiled=compiled)
+                   what=f"{name} simulation")
     ise, joule, max_torque, final_error = run.ise, run.joule, run.max_torque, run.final_error
     span = max(abs(profile.theta_f - profile.theta_0), 1.0)
     if not all(math.isfinite(v) for v in (ise, joule, max_torque, final_error)) \

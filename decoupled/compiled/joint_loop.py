@@ -48,26 +48,21 @@ class CompiledLoop(Diagram):
         loop: a JointLoop (or any Diagram with one ``BangBangSource``, a
             ``control`` output port and the other ports it is asked for).
         record: log the state and reference too (for :meth:`signals`).
-        flat: ``loop`` already flattened (a FlatDiagram of it with the
-            reference substituted, e.g. another CompiledLoop's :attr:`flat`),
-            to compile it again without flattening it again.
 
     Raises:
         InputError: if a subsystem cannot be flattened (see FlatDiagram).
     """
 
-    def __init__(self, loop: Diagram, *, record: bool = False, flat: FlatDiagram | None = None):
+    def __init__(self, loop: Diagram, *, record: bool = False):
         super().__init__()
         sources = [s for s in loop.GetSystems() if isinstance(s, BangBangSource)]
         if len(sources) != 1:
             raise InputError(f"a compiled loop needs exactly one BangBangSource, "
                              f"'{loop.get_name()}' has {len(sources)}")
         profile = sources[0].profile
-        if flat is None:
-            time = Variable("t")
-            flat = FlatDiagram(loop, time=time,
-                               substitutes={sources[0]: bang_bang_expressions(profile, time)})
-        time = flat.time
+        time = Variable("t")
+        flat = FlatDiagram(loop, time=time,
+                           substitutes={sources[0]: bang_bang_expressions(profile, time)})
         self._recorded = RECORDED if record else ("control",)
         signals = np.concatenate([flat.output(name) for name in self._recorded])
         builder = DiagramBuilder()
@@ -92,11 +87,6 @@ class CompiledLoop(Diagram):
     @property
     def profile(self):
         return self._profile
-
-    @property
-    def record(self) -> bool:
-        """Whether the state and reference are logged too (see :meth:`signals`)."""
-        return self._recorded == RECORDED
 
     @property
     def flat(self) -> FlatDiagram:
