@@ -31,19 +31,32 @@ def check_output_path(path, suffixes=None) -> Path:
         raise InputError("the output path is empty")
     path = Path(path)
     folder = path.parent
-    if not folder.exists():
-        raise InputError(f"cannot write {path}: folder {folder} does not exist")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {path}: {folder} is not a folder")
-    if path.is_dir():
-        raise InputError(f"cannot write {path}: it is a folder")
-    if path.exists() and not path.is_file():
-        raise InputError(f"cannot write {path}: it is not a regular file")
+    try:
+        _check_output_kind(path, folder)
+    except OSError as e:  # e.g. a name too long for the file system, a loop of links
+        raise InputError(f"cannot write {_shortened(path)}: {e.strerror}") from None
     if suffixes is not None and path.suffix.lower() not in suffixes:
-        raise InputError(f"cannot write {path}: the file name must end in "
+        raise InputError(f"cannot write {_shortened(path)}: the file name must end in "
                          + ", ".join(suffixes))
-    check_writable_folder(folder, what=f"cannot write {path}")
+    check_writable_folder(folder, what=f"cannot write {_shortened(path)}")
     return path
+
+
+def _check_output_kind(path: Path, folder: Path) -> None:
+    if not folder.exists():
+        raise InputError(f"cannot write {_shortened(path)}: folder {folder} does not exist")
+    if not folder.is_dir():
+        raise InputError(f"cannot write {_shortened(path)}: {folder} is not a folder")
+    if path.is_dir():
+        raise InputError(f"cannot write {_shortened(path)}: it is a folder")
+    if path.exists() and not path.is_file():
+        raise InputError(f"cannot write {_shortened(path)}: it is not a regular file")
+
+
+def _shortened(path: Path, limit: int = 120) -> str:
+    """``path`` for a one-line message: long names cut in the middle."""
+    text = str(path)
+    return text if len(text) <= limit else f"{text[:limit // 2]}…{text[-limit // 2:]}"
 
 
 def check_writable_folder(folder, *, what: str | None = None) -> Path:

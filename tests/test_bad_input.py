@@ -165,3 +165,41 @@ def test_messages_name_the_flag(capsys, argv, message):
         return
     assert status == 2
     _one_line(capsys, message)
+
+
+# ------------------------------------------------------------- found by fuzzing ---
+
+def test_a_file_name_too_long_for_the_file_system_is_named(capsys, tmp_path):
+    name = "a" * 300
+    for out in (f"{name}.png", f"{tmp_path}/{name}/arm.png"):
+        assert main(["simulate", "--controller", "lqr", "--plot", out]) == 2
+        _one_line(capsys, "File name too long")
+
+
+@pytest.mark.parametrize("view, message", [
+    (["nan", "inf"], "the view (--view) must be finite"),
+    (["100", "0"], "elevation (--view) must be within [-90, 90] deg, got 100"),
+])
+def test_a_view_that_is_not_a_direction_is_refused(capsys, tmp_path, view, message):
+    out = tmp_path / "arm.png"
+    assert main(["draw", "--robot", "2r", "--out", str(out), "--view", *view]) == 2
+    _one_line(capsys, message)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("old, new", [
+    ('radius="0.028" length="0.06"', 'radius="1e308" length="0.06"'),
+    ('xyz="0 0 -0.066"', 'xyz="0 0 -1e5"'),
+])
+def test_a_visual_larger_than_any_arm_is_named_before_any_run(tmp_path, capsys, old, new):
+    text = bundled_path("2r_coupled").read_text()
+    assert old in text
+    path = tmp_path / "huge.urdf"
+    path.write_text(text.replace(old, new, 1))
+    assert main(["draw", str(path), "--out", str(tmp_path / "arm.png")]) == 2
+    _one_line(capsys, "m from its link's origin (more than 1000 m)")
+    assert main(["animate", str(path), "--allow-coupled", "--controller", "lqr",
+                 "--out", str(tmp_path / "arm.html")]) == 2
+    err = capsys.readouterr()
+    assert "simulated in" not in err.out and "more than 1000 m" in err.err
+    assert list(tmp_path.iterdir()) == [path]

@@ -104,6 +104,10 @@ def run(args) -> int:
     if args.targets is not None and args.theta_f is not None:
         raise InputError("give --theta-f (rad) or --targets (deg), not both")
     targets = args.theta_f if args.targets is None else [math.radians(t) for t in args.targets]
+    from decoupled.visualization.scene import ArmScene
+
+    for _, model, _ in arms:
+        ArmScene(model)  # its geometry checked before the runs
     motions, desired = [], None
     for label, model, allow_coupled in arms:
         start = time.perf_counter()

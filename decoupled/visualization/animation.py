@@ -92,26 +92,10 @@ class Animation:
     offsets: dict
 
 
-def _bounding_radius(shape) -> float:
-    from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Sphere
-
-    if isinstance(shape, Sphere):
-        return shape.radius()
-    if isinstance(shape, Cylinder):
-        return math.hypot(shape.radius(), shape.length() / 2)
-    if isinstance(shape, Capsule):
-        return shape.radius() + shape.length() / 2
-    if isinstance(shape, Box):
-        return 0.5 * math.sqrt(shape.width()**2 + shape.depth()**2 + shape.height()**2)
-    if isinstance(shape, Ellipsoid):
-        return max(shape.a(), shape.b(), shape.c())
-    return 0.0
-
-
 def reach(motion: Motion, samples: int = 25) -> tuple[float, float, float]:
     """(horizontal reach from the world origin, lowest, highest point) in m of
     the arm's visual geometry over ``samples`` instants of the motion."""
-    from decoupled.visualization.scene import ArmScene
+    from decoupled.visualization.scene import ArmScene, bounding_radius
 
     scene = ArmScene(motion.model)
     if motion.q.shape[0] != scene.plant.num_positions():
@@ -123,7 +107,7 @@ def reach(motion: Motion, samples: int = 25) -> tuple[float, float, float]:
         scene.set_positions(q[:, k])
         for placed in scene.shapes():
             p = placed.X_WG.translation()
-            r = _bounding_radius(placed.shape)
+            r = bounding_radius(placed.shape)
             radius = max(radius, math.hypot(p[0], p[1]) + r)
             low, high = min(low, p[2] - r), max(high, p[2] + r)
     if not math.isfinite(low):

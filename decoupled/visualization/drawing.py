@@ -22,7 +22,7 @@ import numpy as np
 
 from decoupled.errors import InputError
 from decoupled.plotting import closed_on_error, plt, save
-from decoupled.visualization.scene import DEFAULT_RGBA, ArmScene
+from decoupled.visualization.scene import DEFAULT_RGBA, ArmScene, check_visual_extent
 
 DEFAULT_VIEW = (22.0, -58.0)
 """(elevation, azimuth) in degrees of the camera, matplotlib's convention."""
@@ -110,6 +110,12 @@ def _hull(shape) -> list[np.ndarray]:
     return faces
 
 
+def _check_size(placed, polygons) -> None:
+    points = np.vstack(polygons)  # in the shape's frame
+    extent = float(np.max(np.abs(points))) if np.all(np.isfinite(points)) else math.inf
+    check_visual_extent(placed.name, placed.body, extent)
+
+
 def tessellate(shape) -> list[np.ndarray]:
     """Polygons covering a Drake shape's surface, in its own frame (m).
     Raises InputError for a shape that cannot be drawn (e.g. a half space)."""
@@ -140,6 +146,22 @@ def tessellate(shape) -> list[np.ndarray]:
 # Drawing -------------------------------------------------------------------
 
 
+def check_view(view) -> tuple[float, float]:
+    """``view`` as (elevation, azimuth) in degrees, or InputError (--view)."""
+    try:
+        elevation, azimuth = (float(v) for v in view)
+    except (TypeError, ValueError):
+        raise InputError(f"the view (--view) must be two numbers, elevation and "
+                         f"azimuth in deg; got {view!r}") from None
+    if not (math.isfinite(elevation) and math.isfinite(azimuth)):
+        raise InputError(f"the view (--view) must be finite, got elevation {elevation:g} "
+                         f"and azimuth {azimuth:g} deg")
+    if abs(elevation) > 90:
+        raise InputError(f"the view's elevation (--view) must be within [-90, 90] deg, "
+                         f"got {elevation:g}")
+    return elevation, azimuth
+
+
 def _view_direction(view) -> np.ndarray:
     elevation, azimuth = (math.radians(v) for v in view)
     return np.array([math.cos(elevation) * math.cos(azimuth),
@@ -156,6 +178,7 @@ def _faces(scene: ArmScene, view) -> tuple[list[np.ndarray], list[tuple]]:
         X = placed.X_WG
         R, p = X.rotation().matrix(), X.translation()
         local = tessellate(placed.shape)
+        _check_size(placed, local)
         centre = R @ np.mean(np.vstack(local), axis=0) + p
         for polygon in local:
             world = polygon @ R.T + p
@@ -279,6 +302,7 @@ def draw_arms(panels, *, path, title: str | None = None, view=DEFAULT_VIEW,
     panels = list(panels)
     if not panels:
         raise InputError("nothing to draw")
+    view = check_view(view)
     width = max(panel_size * len(panels), 7.2)
     fig = plt.figure(figsize=(width, panel_size + 1.1))
     with closed_on_error(fig):

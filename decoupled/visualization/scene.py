@@ -54,6 +54,36 @@ class CentreOfMass:
     position: np.ndarray
 
 
+#: Larger than any arm: a visual beyond it is a typo (units, exponent) to report.
+MAX_VISUAL_SIZE = 1e3  # m
+
+
+def bounding_radius(shape) -> float:
+    """The radius (m) of a ball about a primitive shape's origin that holds it
+    (0 for meshes, which are measured from their vertices)."""
+    from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Sphere
+
+    if isinstance(shape, Sphere):
+        return shape.radius()
+    if isinstance(shape, Cylinder):
+        return math.hypot(shape.radius(), shape.length() / 2)
+    if isinstance(shape, Capsule):
+        return shape.radius() + shape.length() / 2
+    if isinstance(shape, Box):
+        return 0.5 * math.sqrt(shape.width()**2 + shape.depth()**2 + shape.height()**2)
+    if isinstance(shape, Ellipsoid):
+        return max(shape.a(), shape.b(), shape.c())
+    return 0.0
+
+
+def check_visual_extent(name: str, body: str, extent: float) -> None:
+    """InputError if a visual reaches ``extent`` (m) beyond MAX_VISUAL_SIZE."""
+    if not extent <= MAX_VISUAL_SIZE:
+        raise InputError(f"visual {name!r} of {body} reaches {extent:.3g} m from its "
+                         f"link's origin (more than {MAX_VISUAL_SIZE:g} m): check its "
+                         "geometry's size and origin")
+
+
 class ArmScene:
     """A model loaded with its geometry, posed at joint positions.
 
@@ -74,6 +104,11 @@ class ArmScene:
         self.model = load_model(name_or_path, scene_graph=self.scene_graph)
         self._context = self.model.plant.CreateDefaultContext()
         self._geometries = self._find_geometries()
+        inspector = self.scene_graph.model_inspector()
+        for body, gid in self._geometries:
+            offset = float(np.linalg.norm(inspector.GetPoseInFrame(gid).translation()))
+            check_visual_extent(inspector.GetName(gid).split("::")[-1], body.name(),
+                                offset + bounding_radius(inspector.GetShape(gid)))
 
     @property
     def plant(self):
