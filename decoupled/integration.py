@@ -12,10 +12,12 @@ compares with scipy, a twentieth of the reproduction's tightest tolerance);
 ``benchmarks/convergence.md`` has the tables and a test checks this table
 against the committed study. A controller the study has not seen runs with
 :data:`FALLBACK`. The implicit integrators are never chosen: with the
-finite-difference Jacobians pydrake offers they fail on every loop with
-friction (the step shrinks below the minimum at the stick–slip
-transitions), radau3 can stay inside one step for good, and where they
-finish their errors do not fall steadily with the accuracy.
+finite-difference Jacobians pydrake offers they fail on at least one loop at
+22 of their 40 settings, mostly loops with friction (the step shrinks below
+the minimum at the stick–slip transitions, or the run overruns its budget),
+radau3 can stay inside one step for good, and where they finish every loop
+none is within the target (the best, 2.9e-3) and their errors do not fall
+steadily with the accuracy.
 
 Why not one setting for all: the loops differ. Drake's error control weighs
 the states in absolute terms, while the torques are gains times the small
