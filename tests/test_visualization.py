@@ -7,7 +7,7 @@ import pytest
 
 from decoupled.cli import main
 from decoupled.errors import InputError
-from decoupled.visualization.drawing import Panel, draw_arms, tessellate
+from decoupled.visualization.drawing import Panel, draw_arms, printable, tessellate
 from decoupled.visualization.scene import ArmScene
 
 
@@ -208,3 +208,9 @@ def test_geometry_is_parsed_strictly_too(tmp_path, capsys, visual, message):
     from decoupled.models import load_model
 
     assert load_model(path).plant.num_positions() == 1
+
+
+def test_printable_keeps_line_breaks_and_replaces_other_controls():
+    # A two-line title stays two lines; a URDF name's control characters are not drawn.
+    assert printable("original (Table I)\nkr16_original") == "original (Table I)\nkr16_original"
+    assert printable("link\x00\t\x1b1") == "link???1"

@@ -46,9 +46,9 @@ class Panel:
 
 
 def printable(text: str) -> str:
-    """``text`` with characters no font draws (controls) replaced by "?": names
-    come from the user's URDF."""
-    return "".join(c if c.isprintable() else "?" for c in str(text))
+    """``text`` with characters no font draws (controls other than the line
+    break) replaced by "?": names come from the user's URDF."""
+    return "".join(c if c.isprintable() or c == "\n" else "?" for c in str(text))
 
 def _ring(radius: float, z: float, n: int = _SEGMENTS) -> np.ndarray:
     angle = np.linspace(0, 2 * math.pi, n, endpoint=False)
