@@ -59,7 +59,7 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -96,11 +96,17 @@ class _TerminalProgress:
             self.shown = False
 
 
+def one_line(message: str) -> str:
+    """``message`` with its unprintable characters escaped (a newline as \\n),
+    so that a name the user typed cannot break the one-line error contract."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(message))
+
+
 def _error(progress, message: str) -> None:
     """``message`` on stderr, on a line of its own (the progress line cleared)."""
     if progress is not None:
         progress.done()
-    print(message, file=sys.stderr)
+    print(one_line(message), file=sys.stderr)
 
 
 def _terminal_progress(command: str):

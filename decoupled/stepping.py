@@ -168,9 +168,9 @@ def check_duration(duration: float, largest_step: float, max_steps: int, what: s
     if math.isfinite(largest_step) and largest_step > 0:
         least = duration / largest_step
         if least > max_steps:
-            count = f"{least:.3g}" if math.isfinite(least) else "more than 1e308"
+            count = f"at least {least:.3g}" if math.isfinite(least) else "more than 1e308"
             raise SimulationError(
-                f"{what} of {duration:g} s needs at least {count} steps of at most "
+                f"{what} of {duration:g} s needs {count} steps of at most "
                 f"{largest_step:g} s, more than the step budget of {max_steps} "
                 "(--max-steps); shorten the run or raise the budget")
 

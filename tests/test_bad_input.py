@@ -203,3 +203,18 @@ def test_a_visual_larger_than_any_arm_is_named_before_any_run(tmp_path, capsys, 
     err = capsys.readouterr()
     assert "simulated in" not in err.out and "more than 1000 m" in err.err
     assert list(tmp_path.iterdir()) == [path]
+
+
+def test_a_name_with_a_newline_is_echoed_on_one_line(capsys, tmp_path):
+    assert main(["redesign", "2r_coupled", "--radius", "0.5", "--out",
+                 str(tmp_path / "new.urdf"), "--links", "\n"]) == 2
+    _one_line(capsys, r"unknown link '\n' (moving links: link_1, link_2)")
+
+
+def test_validate_reports_a_text_flag_it_was_given(capsys):
+    assert main(["validate", "--no-computed-torque", "--controller", "lead",
+                 "--lead-rule", "paper", "--json"]) == 0
+    import json
+
+    report = json.loads(capsys.readouterr().out)
+    assert report["options"]["controller_flags"] == {"lead_rule": "paper"}

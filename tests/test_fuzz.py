@@ -17,7 +17,10 @@ elements deleted or duplicated, the file cut short). The contract:
 
 The examples are seeded (``derandomize``), so CI runs the same ones each
 time: ``DECOUPLED_FUZZ_EXAMPLES`` per command (default 20 in CI; set it to
-500 or more to fuzz for real). Commands whose accepted input starts a long
+500 or more to fuzz for real; ``DECOUPLED_FUZZ_RANDOM=1`` draws new
+examples on every run, and pytest's ``--hypothesis-seed=N`` repeats one;
+``DECOUPLED_FUZZ_REPORT=FILE`` appends each test's exit-status counts to
+FILE as JSON lines). Commands whose accepted input starts a long
 job (``reproduce``, ``sweep``, ``animate``) are stopped, by a patched entry
 point, at the moment the job would start: their input handling is what is
 fuzzed here; the jobs themselves have their own tests.
@@ -44,7 +47,8 @@ from decoupled.models.bundled import BUNDLED_MODELS, bundled_path  # noqa: E402
 
 EXAMPLES = int(os.environ.get("DECOUPLED_FUZZ_EXAMPLES", "20"))
 TIME_LIMIT = float(os.environ.get("DECOUPLED_FUZZ_TIME_LIMIT", "60"))
-FUZZ = settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
+RANDOM = os.environ.get("DECOUPLED_FUZZ_RANDOM", "") not in ("", "0")
+FUZZ = settings(max_examples=EXAMPLES, derandomize=not RANDOM, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.too_slow,
                                        HealthCheck.function_scoped_fixture])
 
@@ -273,6 +277,20 @@ def stop_long_jobs(monkeypatch):
 COMMANDS = sorted(_subparsers())
 
 
+REPORT = os.environ.get("DECOUPLED_FUZZ_REPORT")
+"""A file to which each test appends one JSON line: its examples' exit statuses."""
+
+
+def _report(kind: str, command: str, statuses: list[int]) -> None:
+    if REPORT:
+        import collections
+        import json
+
+        with open(REPORT, "a") as f:
+            f.write(json.dumps({"kind": kind, "command": command, "examples": len(statuses),
+                                "exit_statuses": dict(collections.Counter(statuses))}) + "\n")
+
+
 @pytest.mark.parametrize("command", COMMANDS)
 def test_hostile_command_lines_keep_the_contract(command, tmp_path_factory, stop_long_jobs):
     seen = []
@@ -285,6 +303,7 @@ def test_hostile_command_lines_keep_the_contract(command, tmp_path_factory, stop
 
     check()
     assert len(seen) >= min(EXAMPLES, 5)
+    _report("command lines", command, seen)
 
 
 @pytest.mark.parametrize("command", ["check", "validate", "redesign", "draw"])
@@ -295,10 +314,13 @@ def test_mutated_urdfs_keep_the_contract(command, tmp_path_factory, stop_long_jo
             "redesign": ["redesign", "mutated.urdf", "--radius", "0.5", "--out", "new.urdf"],
             "draw": ["draw", "mutated.urdf", "--out", "arm.png"]}[command]
 
+    seen = []
+
     @FUZZ
     @given(text=mutated_urdfs())
     def check(text):
         with _in_fresh_folder(tmp_path_factory, text) as folder:
-            run_contract(argv, folder)
+            seen.append(run_contract(argv, folder)[0])
 
     check()
+    _report("mutated URDFs", command, seen)

@@ -144,9 +144,9 @@ class ValidationOptions:
     def to_dict(self) -> dict:
         """The options, keyed like the CLI's flags."""
         def listed(value):
-            if value is None or isinstance(value, (int, float)):
+            if value is None or isinstance(value, (int, float, str)):
                 return value
-            return [float(v) for v in value]
+            return [v if isinstance(v, str) else float(v) for v in value]
 
         return {"controller": self.controller_name,
                 "gains": paper_arm(DEFAULT_GAINS if self.gains is None else self.gains).name,

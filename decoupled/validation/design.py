@@ -35,6 +35,14 @@ DEFAULT_GAINS = "2r"
 """Whose paper gains a model's controllers start from when none is named."""
 
 
+def _shown(value) -> str:
+    if isinstance(value, str):
+        return value
+    if isinstance(value, Sequence):
+        return " ".join(_shown(v) for v in value)
+    return f"{value:g}"
+
+
 def carry_over(parameters, *, reference_inertia: float, inertia: float):
     """``parameters``, designed for ``reference_inertia``, carried over to
     ``inertia`` (kg·m²) by their controller's rule (unchanged within 1e-9)."""
@@ -155,7 +163,8 @@ def design_controllers(model, controller="lqr", *, gains=None,
                                       inertia=i) for i in inertias)
         rule = (f"the paper's {source.name.upper()} {spec.name} gains (designed for "
                 f"{source.design_inertia:g} kg·m²"
-                + (", with " + ", ".join(f"--{k.replace('_', '-')}" for k in flags)
+                + (", with " + ", ".join(f"--{k.replace('_', '-')} {_shown(v)}"
+                                         for k, v in flags.items())
                    if flags else "")
                 + "), carried over to each actuator's design inertia")
     elif isinstance(controller, Sequence):
