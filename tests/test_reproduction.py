@@ -70,6 +70,24 @@ def test_torque_deviation_on_a_known_signal():
     np.testing.assert_allclose(d.difference, control - ideal)
 
 
+def test_torque_deviation_with_friction_starts_the_rise_after_rest():
+    # The same rising torque against an ideal that includes friction: at rest
+    # (t = 0) the ideal is friction's limit in the motion's direction, so the
+    # rise still ends at the end of the 2 ms ramp, not at the first sample
+    # (sign(0) = 0 would make the ideal jump by the static friction there).
+    from decoupled.systems.friction import StribeckParameters
+
+    profile, inertia = BangBangProfile(0.0, 1.0, 1.0), 0.5
+    t = np.linspace(0.0, 1.0, 20001)
+    level = inertia * profile.acceleration
+    control = level * np.clip(t / 2e-3, 0, 1)
+    friction = StribeckParameters()
+    d = torque_deviation(_trace(t, control, profile), profile, inertia, friction=friction)
+    assert d.rise_times[0] == pytest.approx(2e-3, abs=1e-4)
+    at_rest = friction.torque(np.array([1e-12]))[0]
+    assert d.difference[0] == pytest.approx(-level - at_rest)
+
+
 def test_outside_tolerance_names_rows_and_metrics():
     document = {"_about": "", "table4_uncertainty": {"rows": [
         {"robot": "2R", "controller": "lqr", "within_tolerance": True},

@@ -5,7 +5,8 @@ defining either. We define them explicitly:
 
 * the ideal torque is the one that moves the true inertia along the reference,
   τ_ideal = I·θ̈d (optionally plus the friction at the desired velocity,
-  τf(θ̇d), i.e. what a perfect controller would have to supply);
+  τf(θ̇d), i.e. what a perfect controller would have to supply; at rest,
+  τf's limit in the direction of the motion);
 * in each half of the motion, [0, tf/2) and [tf/2, tf), the rise ends at the
   first instant after the switch at which the torque reaches the ideal level
   (the usual rise time, to the first crossing) or |τ − τ_ideal| stops
@@ -48,7 +49,12 @@ def torque_deviation(trace, profile, inertia: float, friction=None) -> TorqueDev
     t = trace.time
     ideal = profile.torque(inertia, t)
     if friction is not None:
-        ideal = ideal + friction.torque(trace.theta_dot_desired)
+        # At rest (θ̇d = 0, the start of the motion) the ideal torque is the limit
+        # from the side the motion leaves to: friction's sign(0) = 0 would make
+        # it jump by the static friction at the first step and end the rise there.
+        v = np.asarray(trace.theta_dot_desired, dtype=float)
+        v = np.where(v == 0, np.sign(ideal) * np.finfo(float).tiny, v)
+        ideal = ideal + friction.torque(v)
     difference = trace.control - ideal
     half = profile.switch_times[0]
     best, best_t, rises, windows = 0.0, float("nan"), [], []
