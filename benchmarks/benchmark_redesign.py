@@ -45,8 +45,8 @@ if str(_TESTS) not in sys.path:
 
 import arms  # noqa: E402  (tests/arms.py: arms built in code)
 import numpy as np  # noqa: E402
-
 import pydrake  # noqa: E402,F401  (imported before timing: "after import")
+
 from decoupled.decoupling import actuated_revolute_joints  # noqa: E402
 from decoupled.fileio import write_text  # noqa: E402
 from decoupled.models.loading import load_model  # noqa: E402

@@ -77,7 +77,7 @@ def _gains(case: reference.Case):
 def _pieces(case: reference.Case, h: float):
     """[(t_start, step, n_steps, θ̈d), ...] for the two halves; steps land on tf/2."""
     half = 0.5 * case.t_f
-    n = max(1, int(round(half / h)))
+    n = max(1, round(half / h))
     a = 4.0 * (case.theta_f - case.theta_0) / case.t_f**2
     return [(0.0, half / n, n, a), (half, half / n, n, -a)]
 

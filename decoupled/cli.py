@@ -71,7 +71,7 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND",
                                        parser_class=_Parser)
-    for name, module in _available_commands():
+    for _name, module in _available_commands():
         sub = module.add_parser(subparsers)
         sub.set_defaults(_run=module.run)
     return parser

@@ -22,6 +22,7 @@ from decoupled.systems.friction import StribeckParameters
 from decoupled.systems.joint_plant import JointPlant
 from decoupled.systems.metrics import TrackingMetrics
 
+
 class JointLoop(Diagram):
     """Reference, controller, joint plant (with optional friction) and metrics.
 

@@ -13,9 +13,9 @@ import warnings
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from decoupled.fileio import atomic_path  # noqa: E402
+from decoupled.fileio import atomic_path
 
 DEG = 180.0 / math.pi
 

@@ -15,12 +15,10 @@ from __future__ import annotations
 
 import dataclasses
 
-from decoupled import paper
-from decoupled import controllers
-from decoupled.controllers import LeadParameters
+from decoupled import controllers, paper
+from decoupled.controllers import LeadParameters, LqrWeights, MracParameters, TwistingParameters
 from decoupled.errors import InputError
 from decoupled.systems.friction import StribeckParameters
-from decoupled.controllers import LqrWeights, MracParameters, TwistingParameters
 
 #: Eq. (18) with θ0 = 0, θf = 90°, tf = 1 s (Sections 3 and 4).
 PAPER_PROFILE = paper.trajectory()

@@ -32,11 +32,16 @@ from decoupled.engines import check_engine, run_loop
 from decoupled.errors import InputError, SimulationError
 from decoupled.integration import default_config
 from decoupled.loop import JointLoop
+from decoupled.stepping import (  # noqa: F401 (re-exported)
+    DEFAULT_MAX_STEPS,
+    DEFAULT_MAX_WALL_TIME,
+    MINIMUM_STEP,
+    advance,
+    check_budgets,
+    check_duration,
+)
 from decoupled.systems.friction import StribeckParameters
 from decoupled.systems.joint_plant import check_inertia
-from decoupled.stepping import (  # noqa: F401 (re-exported)
-    DEFAULT_MAX_STEPS, DEFAULT_MAX_WALL_TIME, MINIMUM_STEP, advance, check_budgets,
-    check_duration)
 from decoupled.trajectory import BangBangProfile
 
 

@@ -16,7 +16,6 @@ import numpy as np
 
 from decoupled.errors import InputError
 
-
 _FLAGS = {"theta_0": "theta-0", "theta_f": "theta-f", "t_f": "tf"}
 
 

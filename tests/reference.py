@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -278,7 +278,7 @@ class _Loop:
             if mode != 0:
                 J[1, :3] = du * inv_I
                 if fr is not None:
-                    fc, fs, fv, vs, beta = fr
+                    _fc, fs, fv, vs, beta = fr
                     v = (a * t if piece == 0 else -a * (c.t_f - t)) + ed
                     r = abs(v / vs)
                     slope = fv - mode * fs * math.exp(-r**beta) * beta * (
@@ -358,7 +358,7 @@ def _peaks(loop: _Loop, dense, t0: float, t1: float, piece: int, max_grid_step: 
     if t1 <= t0:
         y0 = dense(t0)
         return abs(float(loop.control(t0, y0, piece))), np.abs(y0)
-    n = max(3, int(math.ceil((t1 - t0) / max_grid_step)) + 1)
+    n = max(3, math.ceil((t1 - t0) / max_grid_step) + 1)
     ts = np.linspace(t0, t1, n)
     ys = dense(ts)
     u = np.abs(loop.control(ts, ys, piece))

@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 import pytest
+import reference as ref
 from scipy.linalg import expm
 
-import reference as ref
 from decoupled.controllers import LeadParameters, PidParameters
 from decoupled.controllers.pid import SPEC as PID_SPEC
 from decoupled.controllers.pid import pid_gains
@@ -178,7 +178,7 @@ def exact_linear_metrics(case: ref.Case, grid_step=1e-5):
         X[-1] = acc
         ise += integral_of_square(ce, X)
         joule += integral_of_square(cu, X)
-        steps = int(round(h / grid_step))
+        steps = round(h / grid_step)
         step = expm(M * (h / steps))
         Y = X.copy()
         for _ in range(steps):

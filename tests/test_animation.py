@@ -170,7 +170,7 @@ def test_the_browser_shows_both_arms(animated, tmp_path):
     _, page, _ = animated
     png = screenshot(page, tmp_path / "shot.png", size=(800, 500), wait_ms=2500)
     pixels = imread(png)[..., :3].astype(float)
-    height, width, _ = pixels.shape
+    _height, width, _ = pixels.shape
     # Not blank: the rendered canvas is far from one background colour.
     background = np.median(pixels.reshape(-1, 3), axis=0)
     differs = np.linalg.norm(pixels - background, axis=2) > 0.15

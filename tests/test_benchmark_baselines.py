@@ -11,7 +11,6 @@ import math
 import pathlib
 
 import pytest
-
 import reference as ref
 
 _PATH = pathlib.Path(__file__).resolve().parent.parent / "benchmarks" / "benchmark_simulation.py"
@@ -72,7 +71,7 @@ def test_plain_and_scalar_baselines_are_the_same_scheme(bench, key):
 
 def test_pieces_land_on_the_switch(bench):
     pieces = bench._pieces(ref.Case("lqr", {}, 1.0, 1.0, t_f=0.8), 1e-5)
-    (t0, h0, n0, a0), (t1, h1, n1, a1) = pieces
+    (t0, h0, n0, a0), (t1, _h1, n1, a1) = pieces
     assert (t0, t1) == (0.0, 0.4) and n0 == n1 == 40000
     assert t0 + n0 * h0 == pytest.approx(0.4, abs=1e-15)
     assert a0 == -a1 == pytest.approx(4 * math.pi / 2 / 0.64)
@@ -83,6 +82,6 @@ def test_rows_cover_every_controller_on_both_arms(bench):
     assert len(rows) == 8
     assert sorted(case.controller for _, _, case in rows) == sorted(
         ["lead", "lqr", "mrac", "twisting"] * 2)
-    for label, kwargs, case in rows:
+    for _label, kwargs, case in rows:
         assert kwargs["plant_inertia"] == case.plant_inertia
         assert (kwargs["friction"] is None) == (case.friction is None)

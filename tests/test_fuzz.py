@@ -42,7 +42,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from decoupled.cli import make_parser, main  # noqa: E402
+from decoupled.cli import main, make_parser  # noqa: E402
 from decoupled.models.bundled import BUNDLED_MODELS, bundled_path  # noqa: E402
 
 EXAMPLES = int(os.environ.get("DECOUPLED_FUZZ_EXAMPLES", "20"))

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from decoupled.models import load_model, spatial_2r as s2r
+from decoupled.models import load_model
+from decoupled.models import spatial_2r as s2r
 
 GRAVITY = 9.81
 
@@ -59,7 +60,7 @@ def mass_matrix_and_gravity(model, q):
 
 
 def test_decoupled_2r_actuator_inertias_match_the_chosen_values(design):
-    J, mass, first_moment = link_2_about_joint(0.0, design.counterweight)
+    J, _mass, first_moment = link_2_about_joint(0.0, design.counterweight)
     assert first_moment == pytest.approx(0, abs=1e-15)  # centre of mass on O
     assert J[0, 0] == pytest.approx(J[1, 1], rel=1e-13)  # Ix2 = Iy2 = I*
     I1 = (0.5 * s2r.ALUMINIUM_DENSITY * math.pi * s2r.TURNTABLE_THICKNESS
@@ -77,7 +78,7 @@ def test_decoupled_2r_actuator_inertias_match_the_chosen_values(design):
 
 @pytest.mark.parametrize("q", [(0, 0), (0.4, 0.7), (-1.0, -1.9), (2.9, 1.3)])
 def test_coupled_2r_mass_matrix_and_gravity_match_the_closed_form(design, q):
-    J, mass, first_moment = link_2_about_joint(s2r.SIDE_OFFSET)
+    J, _mass, first_moment = link_2_about_joint(s2r.SIDE_OFFSET)
     model = load_model("2r_coupled")
     M, g = mass_matrix_and_gravity(model, q)
     np.testing.assert_allclose(M, closed_form_mass_matrix(design.I1, J, q[1]), rtol=1e-9,

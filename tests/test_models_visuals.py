@@ -8,12 +8,10 @@ import pytest
 from pydrake.geometry import Role, SceneGraph
 
 from decoupled.decoupling import check_decoupling
-from decoupled.models import BUNDLED_MODELS, load_model
-from decoupled.models import kr16, spatial_2r, visuals
+from decoupled.models import BUNDLED_MODELS, kr16, load_model, spatial_2r, visuals
 from decoupled.models.bundled import GENERATORS
 from decoupled.models.rigid_body import RigidBody, steel_sphere_radius
-from decoupled.models.urdf_writer import (Link, SerialArm, materials, to_urdf,
-                                          without_visuals)
+from decoupled.models.urdf_writer import Link, SerialArm, materials, to_urdf, without_visuals
 
 
 def write_arm(tmp_path, arm, name):
@@ -137,7 +135,7 @@ def test_motors_sit_on_their_joint_axes(drawn_model):
     for q in sample_configurations(plant, 5, seed=3):
         plant.SetPositions(context, q)
         for motor, joint_name in MOTOR_AXES[model.name].items():
-            body, X_BG, shape, _ = found[motor]
+            body, X_BG, _shape, _ = found[motor]
             X_WG = plant.EvalBodyPoseInWorld(context, body) @ X_BG
             joint = plant.GetJointByName(joint_name)
             X_WJ = plant.CalcRelativeTransform(context, plant.world_frame(),

@@ -130,7 +130,7 @@ def test_installed_wheel_checks_a_bundled_model_from_another_directory(installed
 
 
 def test_installed_copy_does_not_regenerate_into_site_packages(installed_wheel):
-    venv, site, elsewhere, _ = installed_wheel
+    venv, _site, elsewhere, _ = installed_wheel
     done = subprocess.run([str(venv / "bin" / "python"), "-m", "decoupled.models"],
                           cwd=elsewhere, capture_output=True, text=True)
     assert done.returncode == 2

@@ -3,9 +3,9 @@ and a one-line message for every kind of bad input."""
 
 import json
 
+import arms
 import pytest
 
-import arms
 from decoupled.cli import main
 from decoupled.models.loading import load_model
 

@@ -3,10 +3,10 @@
 import json
 import math
 
+import arms
 import numpy as np
 import pytest
 
-import arms
 from decoupled.errors import InputError
 from decoupled.models.loading import load_model
 from decoupled.models.urdf_writer import RevoluteJoint, SerialArm

@@ -2,10 +2,10 @@
 
 import itertools
 
+import arms
 import numpy as np
 import pytest
 
-import arms
 from decoupled.decoupling import actuated_revolute_joints
 from decoupled.models.loading import load_model
 from decoupled.redesign import pseudo_inertia
@@ -130,7 +130,7 @@ def test_a_coarser_grid_cannot_determine_m():
     """Three angles per joint miss M's second harmonics (cos 2q): the
     interpolant from them is wrong away from the grid."""
     model = load_model("kr16_original")
-    joints, _ = _joints_and_bodies(model)
+    _joints, _ = _joints_and_bodies(model)
     plant = model.plant
     context = plant.CreateDefaultContext()
     angles = 2 * np.pi * np.arange(3) / 3

@@ -177,7 +177,7 @@ def test_report_has_every_table_the_findings_and_the_figures(reproduced):
         assert f"(figures/{figure.name})" in text
         # Each figure is followed by its caption.
         after = text.split(f"(figures/{figure.name})", 1)[1].lstrip("\n")
-        assert after.startswith("*Fig. ") or after.startswith("*The project in one picture")
+        assert after.startswith(("*Fig. ", "*The project in one picture"))
     assert "ISE 0.00034135" in text or "printed +τf" in text
 
 

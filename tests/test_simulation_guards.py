@@ -9,8 +9,12 @@ from pydrake.systems.analysis import SimulatorConfig
 from decoupled.errors import InputError, SimulationError
 from decoupled.fileio import atomic_path, check_output_path, make_folder
 from decoupled.scenarios import arm
-from decoupled.simulation import (default_simulator_config, fixed_step_config,
-                                  integrator_description, simulate)
+from decoupled.simulation import (
+    default_simulator_config,
+    fixed_step_config,
+    integrator_description,
+    simulate,
+)
 from decoupled.systems.friction import StribeckParameters, friction_from_scale
 
 
@@ -139,10 +143,9 @@ def test_output_path_checks(tmp_path):
 
 def test_atomic_path_leaves_nothing_on_failure(tmp_path):
     target = tmp_path / "out.json"
-    with pytest.raises(RuntimeError):
-        with atomic_path(target) as tmp:
-            tmp.write_text("half")
-            raise RuntimeError("interrupted")
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("interrupted")
     assert list(tmp_path.iterdir()) == []
     with atomic_path(target) as tmp:
         assert tmp.suffix == ".json" and tmp.name.startswith(".out.")

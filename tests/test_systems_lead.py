@@ -10,8 +10,14 @@ from scipy.optimize import brentq, minimize_scalar
 
 from decoupled.controllers import LeadParameters
 from decoupled.errors import InputError
-from decoupled.systems.lead import (LeadController, LeadDesign, design_lead_paper,
-                                    design_lead_textbook, lead_compensator, loop_margins)
+from decoupled.systems.lead import (
+    LeadController,
+    LeadDesign,
+    design_lead_paper,
+    design_lead_textbook,
+    lead_compensator,
+    loop_margins,
+)
 
 PHASES = [6.0, 20.0, 45.0, 70.0, 80.0]
 

@@ -5,13 +5,19 @@ import math
 import numpy as np
 import pytest
 
+from decoupled.comparison import relative_difference
 from decoupled.errors import InputError, ModelError, SimulationError
 from decoupled.models import load_model
 from decoupled.scenarios import arm
 from decoupled.systems.lqr import LqrWeights
-from decoupled.comparison import relative_difference
-from decoupled.validation import (ValidationOptions, build_decoupled_loop, carry_over,
-                                  design_controllers, simulate_arm, validate)
+from decoupled.validation import (
+    ValidationOptions,
+    build_decoupled_loop,
+    carry_over,
+    design_controllers,
+    simulate_arm,
+    validate,
+)
 from decoupled.validation.timing import evaluation_time
 
 

@@ -9,10 +9,14 @@ import argparse
 import json
 import math
 
-from decoupled.decoupling import (
-    DEFAULT_GRAVITY_RTOL, DEFAULT_INERTIA_RTOL, DEFAULT_SAMPLES, DEFAULT_SEED,
-    DecouplingReport)
 from decoupled.commands.options import add_robot_argument
+from decoupled.decoupling import (
+    DEFAULT_GRAVITY_RTOL,
+    DEFAULT_INERTIA_RTOL,
+    DEFAULT_SAMPLES,
+    DEFAULT_SEED,
+    DecouplingReport,
+)
 from decoupled.models.bundled import BUNDLED_MODELS
 
 _LABELS = {"off_diagonal": "off-diagonal inertia",

@@ -31,8 +31,13 @@ def run(args) -> int:
     from decoupled.diagrams import dot_available
     from decoupled.errors import InputError
     from decoupled.fileio import make_folder, write_text
-    from decoupled.reproduction.report import (build_report, build_tables, compared_rows,
-                                               outside_tolerance, to_json)
+    from decoupled.reproduction.report import (
+        build_report,
+        build_tables,
+        compared_rows,
+        outside_tolerance,
+        to_json,
+    )
     from decoupled.reproduction.runner import default_workers, plan, run_all
 
     start = time.perf_counter()

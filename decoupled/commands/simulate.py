@@ -13,9 +13,13 @@ import math
 import textwrap
 
 from decoupled import text
-from decoupled.commands.options import (add_budget_arguments, add_controller_argument,
-                                        add_controller_flags, add_robot_argument,
-                                        apply_controller_flags)
+from decoupled.commands.options import (
+    add_budget_arguments,
+    add_controller_argument,
+    add_controller_flags,
+    add_robot_argument,
+    apply_controller_flags,
+)
 from decoupled.stepping import DEFAULT_MAX_STEPS
 
 

@@ -17,9 +17,13 @@ import argparse
 import json
 import math
 
-from decoupled.commands.options import (add_budget_arguments, add_controller_argument,
-                                        add_controller_flags, add_robot_argument,
-                                        controller_flag_values)
+from decoupled.commands.options import (
+    add_budget_arguments,
+    add_controller_argument,
+    add_controller_flags,
+    add_robot_argument,
+    controller_flag_values,
+)
 from decoupled.validation.compare import DEFAULT_TOLERANCE
 from decoupled.validation.run import DEFAULT_MAX_STEPS
 

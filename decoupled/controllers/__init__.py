@@ -14,11 +14,15 @@ from typing import Any
 
 from decoupled.controllers import lead, lqr, mrac, pid, twisting
 from decoupled.controllers.lead import LeadParameters
-from decoupled.controllers.mrac import MracParameters
 from decoupled.controllers.lqr import LqrWeights
+from decoupled.controllers.mrac import MracParameters
 from decoupled.controllers.pid import PidParameters
-from decoupled.controllers.spec import (REQUIRED_INPUT_PORTS, ControllerSpec, Flag,
-                                        check_controller_ports)
+from decoupled.controllers.spec import (
+    REQUIRED_INPUT_PORTS,
+    ControllerSpec,
+    Flag,
+    check_controller_ports,
+)
 from decoupled.controllers.twisting import TwistingParameters
 from decoupled.errors import InputError
 from decoupled.systems.joint_plant import check_inertia

@@ -18,8 +18,13 @@ import numpy as np
 from decoupled.controllers.spec import ControllerSpec, Flag
 from decoupled.errors import InputError
 from decoupled.systems.joint_plant import check_inertia
-from decoupled.systems.lead import (LeadController, LeadDesign, design_lead_paper,
-                                    design_lead_textbook, loop_margins)
+from decoupled.systems.lead import (
+    LeadController,
+    LeadDesign,
+    design_lead_paper,
+    design_lead_textbook,
+    loop_margins,
+)
 
 RULES = ("paper", "textbook")
 

@@ -8,4 +8,4 @@ from decoupled.models.actuator_map import ActuatorMap
 from decoupled.models.bundled import BUNDLED_MODELS
 from decoupled.models.loading import JointLimits, LoadedModel, load_model
 
-__all__ = ["ActuatorMap", "BUNDLED_MODELS", "JointLimits", "LoadedModel", "load_model"]
+__all__ = ["BUNDLED_MODELS", "ActuatorMap", "JointLimits", "LoadedModel", "load_model"]

@@ -51,8 +51,7 @@ from decoupled.models.actuator_map import ActuatorMap
 from decoupled.models.counterweights import CounterweightPair, counterweight_pair
 from decoupled.models.rigid_body import RigidBody
 from decoupled.models.urdf_writer import Link, RevoluteJoint, SerialArm
-from decoupled.models.visuals import (BASE, MOTOR, ORIGINAL, TRANSMISSION, Visual, box,
-                                      cylinder)
+from decoupled.models.visuals import BASE, MOTOR, ORIGINAL, TRANSMISSION, Visual, box, cylinder
 
 GRAVITY = 9.81
 """Magnitude of gravity (m/s²), as in Drake's default gravity field."""
@@ -215,7 +214,7 @@ def paper_formula_inertias(table: TableI | None = None) -> tuple[float, float, f
     moments, r2 = m3 l2 / m2 without counterweights, I2* from (12) and
     I3* = Iy3 from (13). About 61.5, 57.7 and 2.25."""
     table = table or TableI.from_paper()
-    r2, moment = _paper_balance(table)
+    _r2, moment = _paper_balance(table)
     I2_star = table.Iy[1] + moment
     I3_star = table.Iy[2]
     return (table.Iz[0] + I2_star + I3_star, table.Iz[1] + moment, table.Iz[2])

@@ -21,7 +21,12 @@ import numpy as np
 
 from decoupled.errors import ModelError
 from decoupled.models.actuator_map import (
-    NAMESPACE, ActuatorMap, actuated_joint_names, default_actuator_map, read_actuator_map)
+    NAMESPACE,
+    ActuatorMap,
+    actuated_joint_names,
+    default_actuator_map,
+    read_actuator_map,
+)
 from decoupled.models.bundled import BUNDLED_MODELS, bundled_path
 
 

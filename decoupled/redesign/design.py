@@ -24,8 +24,7 @@ from decoupled.errors import InputError, ModelError
 from decoupled.redesign import actuator_maps, conditions, program, pseudo_inertia
 from decoupled.redesign.envelope import Ball
 from decoupled.redesign.regressor import build_regressor, exact_grids
-from decoupled.redesign.result import (
-    AddedMass, Attempt, Infeasibility, RedesignResult, Violation)
+from decoupled.redesign.result import AddedMass, Attempt, Infeasibility, RedesignResult, Violation
 
 OBJECTIVES = ("mass", "inertia")
 ACTUATOR_MAP_CHOICES = ("auto", "identity", "model")

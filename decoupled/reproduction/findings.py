@@ -46,7 +46,7 @@ def lead_rule(margins) -> str:
     a = arm("2r")
     design = a.lead.design(a.design_inertia)
     textbook_k0 = a.design_inertia * design.crossover**2
-    (phi6, w6, pm6), *_ = margins
+    (_phi6, w6, pm6), *_ = margins
     w70, pm70 = loop_margins(design, a.design_inertia)
     return (f"**The lead design solves the magnitude condition on the misprinted plant.** "
             f"Eq. (21) prints G(s) = I/s², while the plant is 1/(I s²). The paper's gain "

@@ -26,8 +26,12 @@ import math
 import numpy as np
 from pydrake.symbolic import Variable
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (Demultiplexer, Multiplexer, SymbolicVectorSystem,
-                                        VectorLogSink)
+from pydrake.systems.primitives import (
+    Demultiplexer,
+    Multiplexer,
+    SymbolicVectorSystem,
+    VectorLogSink,
+)
 
 from decoupled.errors import InputError
 

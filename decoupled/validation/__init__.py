@@ -3,8 +3,13 @@ every actuator of a ``MultibodyPlant``, redesigned vs original arm, against
 the double-integrator model, with a computed-torque baseline."""
 
 from decoupled.validation.arm_loop import ArmLoop, build_arm_loop, build_decoupled_loop
-from decoupled.validation.compare import (ArmValidation, ComputedTorqueResult, Validation,
-                                          ValidationOptions, validate)
+from decoupled.validation.compare import (
+                                          ArmValidation,
+                                          ComputedTorqueResult,
+                                          Validation,
+                                          ValidationOptions,
+                                          validate,
+)
 from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gains
 from decoupled.validation.design import ArmDesign, carry_over, design_controllers
 from decoupled.validation.reference import ArmReference, arm_reference

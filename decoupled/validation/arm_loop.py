@@ -31,6 +31,7 @@ from decoupled.validation.design import ArmDesign, design_controllers
 from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_reference
 from decoupled.validation.wiring import wire_arm
 
+
 class ArmLoop(ArmDiagram):
     """Per-actuator controllers on a continuous ``MultibodyPlant``.
 

@@ -43,10 +43,16 @@ from pydrake.systems.analysis import SimulatorConfig
 from decoupled import controllers
 from decoupled.comparison import METRICS, relative_difference
 from decoupled.decoupling import DecouplingReport, check_decoupling
-from decoupled.errors import InputError, ModelError, SimulationError
-from decoupled.scenarios import arm as paper_arm, robot as bundled_robot
-from decoupled.simulation import (SimulationResult, default_simulator_config,
-                                  integrator_description, simulate)
+from decoupled.errors import InputError, SimulationError
+from decoupled.scenarios import arm as paper_arm
+from decoupled.scenarios import robot as bundled_robot
+from decoupled.simulation import (
+    SimulationResult,
+    default_simulator_config,
+    integrator_description,
+    simulate,
+)
+from decoupled.stepping import DEFAULT_MAX_WALL_TIME, check_budgets, check_duration
 from decoupled.systems.friction import StribeckParameters, friction_from_scale
 from decoupled.validation.arm_diagram import as_model
 from decoupled.validation.arm_loop import build_arm_loop, not_decoupled_error
@@ -54,10 +60,13 @@ from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gai
 from decoupled.validation.design import DEFAULT_GAINS, ArmDesign, design_controllers
 from decoupled.validation.dynamics import reference_torques
 from decoupled.validation.reference import DEFAULT_DURATION, ArmReference, arm_reference
-from decoupled.stepping import DEFAULT_MAX_WALL_TIME, check_budgets, check_duration
 from decoupled.validation.run import DEFAULT_MAX_STEPS, ArmResult, json_number, simulate_arm
-from decoupled.validation.timing import (DEFAULT_SAMPLES, EvaluationTime, evaluation_time,
-                                         per_joint_evaluation_time)
+from decoupled.validation.timing import (
+    DEFAULT_SAMPLES,
+    EvaluationTime,
+    evaluation_time,
+    per_joint_evaluation_time,
+)
 
 DEFAULT_TOLERANCE = 0.01
 """The decoupled arm must match its double-integrator prediction within 1 %."""

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-
 from decoupled.fileio import FIGURE_SUFFIXES, check_output_path
 
 

@@ -216,7 +216,7 @@ def simulate_arm(*, loop, horizon: float | None = None,
     peaks, limits, warnings = _check_limits(loop, trace)
     parameters = {"horizon": horizon, "reference": reference.to_dict(),
                   "integrator": integrator_description(config),
-                  **getattr(loop, "description", lambda: {})()}
+                  **getattr(loop, "description", dict)()}
     joints = tuple(JointMetrics(joint=names[i], ise=float(ise[i]), joule=float(joule[i]),
                                 max_torque=float(max_torque[i]),
                                 final_error=float(final_error[i])) for i in range(n))

@@ -158,8 +158,14 @@ def write_animation(motions, path, *, title: str = "", fps: float = DEFAULT_FPS,
         InputError: on a bad path, duplicate labels, fps or spacing, or a
             model that does not match its motion's positions.
     """
-    from pydrake.geometry import (Meshcat, MeshcatAnimation, MeshcatParams, MeshcatVisualizer,
-                                  MeshcatVisualizerParams, SceneGraph)
+    from pydrake.geometry import (
+        Meshcat,
+        MeshcatAnimation,
+        MeshcatParams,
+        MeshcatVisualizer,
+        MeshcatVisualizerParams,
+        SceneGraph,
+    )
     from pydrake.math import RigidTransform
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
