@@ -109,7 +109,8 @@ def run_case(name, path, radius, repeats):
                                   ("reduced, scs", True, "scs")):
         data, scaling, rows = _single_map_program(path, radius, T, reduced)
         try:
-            peer_wall, peer_cpu, solved = _timed(lambda: program.solve(data, solver), repeats)
+            peer_wall, peer_cpu, solved = _timed(
+                lambda data=data, solver=solver: program.solve(data, solver), repeats)
             mass, status = _mass(solved, scaling, data), solved.status
         except program.SolverError as e:
             peer_wall = peer_cpu = mass = float("nan")
@@ -159,7 +160,8 @@ def main(argv=None) -> int:
             p = row[peer]
             ratio = p["solve_wall_s"] / base["solve_wall_s"]
             print(f"  {peer:<20} {p['rows']:>6} rows  solve {p['solve_wall_s'] * 1e3:8.2f} ms "
-                  f"({ratio:5.1f}x)  {p['status']:<11} mass rel. diff {p['relative_difference']:.1e}")
+                  f"({ratio:5.1f}x)  {p['status']:<11} "
+                  f"mass rel. diff {p['relative_difference']:.1e}")
     if args.json:
         write_text(args.json, json.dumps({"conditions": conditions_text, "first_call": first,
                                           "rows": rows}, indent=2))

@@ -294,9 +294,9 @@ def run(repeats: int = 5) -> list[dict]:
     results = []
     for label, kwargs, case in paper_rows():
         ref = reference.simulate_reference(case)
-        t_drake, drake = _median_time(lambda: simulate(**kwargs), repeats)
-        t_plain, plain = _median_time(lambda: rk4_plain(case), repeats)
-        t_scalar, scalar = _median_time(lambda: rk4_scalar(case), repeats)
+        t_drake, drake = _median_time(lambda kwargs=kwargs: simulate(**kwargs), repeats)
+        t_plain, plain = _median_time(lambda case=case: rk4_plain(case), repeats)
+        t_scalar, scalar = _median_time(lambda case=case: rk4_scalar(case), repeats)
         row = {"row": label, "reference": {"ise": ref.ise, "joule": ref.joule,
                                            "max_torque": ref.max_torque}}
         for key, t, m in (("drake", t_drake, {"ise": drake.ise, "joule": drake.joule,

@@ -37,7 +37,8 @@ def paper_loop(controller: str, robot: str = "2r", friction_scale: float = 1.0):
 
 # Drake names graph nodes after each system's process-wide id (``s42``,
 # ``cluster42diagram``...), which depends on what was built before.
-_SYSTEM_ID = re.compile(r"(digraph _|clusters?|\bs)(\d+)(?=diagram\b|subsystems\b|out\b|in\b|\b| \{)")
+_SYSTEM_ID = re.compile(r"(digraph _|clusters?|\bs)(\d+)"
+                        r"(?=diagram\b|subsystems\b|out\b|in\b|\b| \{)")
 
 
 def loop_graphviz(loop) -> str:

@@ -61,7 +61,8 @@ class JointLoop(Diagram):
             "metrics", TrackingMetrics(torque_scale=profile.torque_scale(plant_inertia),
                                        switch_times=profile.switch_times))
         stack = builder.AddNamedSystem("stack_states", Multiplexer([2, 2]))
-        error = builder.AddNamedSystem("tracking_error", MatrixGain(np.array([[1.0, 0.0, -1.0, 0.0]])))
+        error = builder.AddNamedSystem("tracking_error",
+                                       MatrixGain(np.array([[1.0, 0.0, -1.0, 0.0]])))
 
         state = plant.GetOutputPort("state")
         desired_state = reference.desired_state_port

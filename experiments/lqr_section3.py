@@ -8,4 +8,5 @@ import sys
 from decoupled.reproduction.experiment import main
 
 if __name__ == "__main__":
-    sys.exit(main(name="lqr_section3", description=__doc__.splitlines()[0], tables=("section3_lqr_3r",), extras=("lqr_2r_section3",)))
+    sys.exit(main(name="lqr_section3", description=__doc__.splitlines()[0],
+                  tables=("section3_lqr_3r",), extras=("lqr_2r_section3",)))

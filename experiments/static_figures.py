@@ -8,4 +8,5 @@ import sys
 from decoupled.reproduction.experiment import main
 
 if __name__ == "__main__":
-    sys.exit(main(name="static_figures", description=__doc__.splitlines()[0], figures=("figure_profile", "figure_bode", "figure_friction")))
+    sys.exit(main(name="static_figures", description=__doc__.splitlines()[0],
+                  figures=("figure_profile", "figure_bode", "figure_friction")))

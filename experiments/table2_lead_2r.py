@@ -8,4 +8,5 @@ import sys
 from decoupled.reproduction.experiment import main
 
 if __name__ == "__main__":
-    sys.exit(main(name="table2_lead_2r", description=__doc__.splitlines()[0], tables=("table2_lead_2r",)))
+    sys.exit(main(name="table2_lead_2r", description=__doc__.splitlines()[0],
+                  tables=("table2_lead_2r",)))

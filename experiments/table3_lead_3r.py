@@ -8,4 +8,5 @@ import sys
 from decoupled.reproduction.experiment import main
 
 if __name__ == "__main__":
-    sys.exit(main(name="table3_lead_3r", description=__doc__.splitlines()[0], tables=("table3_lead_3r",)))
+    sys.exit(main(name="table3_lead_3r", description=__doc__.splitlines()[0],
+                  tables=("table3_lead_3r",)))

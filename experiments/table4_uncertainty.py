@@ -8,4 +8,5 @@ import sys
 from decoupled.reproduction.experiment import main
 
 if __name__ == "__main__":
-    sys.exit(main(name="table4_uncertainty", description=__doc__.splitlines()[0], tables=("table4_uncertainty",)))
+    sys.exit(main(name="table4_uncertainty", description=__doc__.splitlines()[0],
+                  tables=("table4_uncertainty",)))

@@ -141,7 +141,8 @@ class _Loop:
         c = case.controller
         if c == "lead":
             if g.get("rule", "paper") == "paper":
-                kc, T, alpha = lead_coefficients(g["phase_lead_deg"], g["crossover"], gain=g["gain"])
+                kc, T, alpha = lead_coefficients(g["phase_lead_deg"], g["crossover"],
+                                                 gain=g["gain"])
             else:
                 kc, T, alpha = lead_coefficients(g["phase_lead_deg"], g["crossover"],
                                                  design_inertia=case.design_inertia)
@@ -328,7 +329,8 @@ def _integrate(loop: _Loop, rtol: float, atol: np.ndarray, method: str, max_grid
                     event.direction = -mode
                 event.terminal = True
                 events = [event]
-            options = {} if method in ("RK45", "RK23", "DOP853") else {"jac": loop.jacobian(piece, mode)}
+            options = ({} if method in ("RK45", "RK23", "DOP853")
+                       else {"jac": loop.jacobian(piece, mode)})
             sol = solve_ivp(loop.rhs(piece, mode), (t, t1), y, method=method, rtol=rtol,
                             atol=atol, dense_output=True, events=events, **options)
             if sol.status < 0:

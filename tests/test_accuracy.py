@@ -147,7 +147,8 @@ def exact_linear_metrics(case: ref.Case, grid_step=1e-5):
     else:
         g = case.gains
         if g.get("rule", "paper") == "paper":
-            kc, T, alpha = ref.lead_coefficients(g["phase_lead_deg"], g["crossover"], gain=g["gain"])
+            kc, T, alpha = ref.lead_coefficients(g["phase_lead_deg"], g["crossover"],
+                                                 gain=g["gain"])
         else:
             kc, T, alpha = ref.lead_coefficients(g["phase_lead_deg"], g["crossover"],
                                                  design_inertia=case.design_inertia)

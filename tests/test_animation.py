@@ -71,7 +71,7 @@ def test_animation_holds_both_arms_and_plays_offline(synthetic):
 
 
 def test_animation_errors(tmp_path):
-    with pytest.raises(InputError, match="must end in .html"):
+    with pytest.raises(InputError, match=r"must end in \.html"):
         write_animation([swing("a", "2r_coupled")], tmp_path / "x.htm")
     with pytest.raises(InputError, match="distinct labels"):
         write_animation([swing("a", "2r_coupled"), swing("a", "2r_decoupled")],

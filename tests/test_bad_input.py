@@ -154,8 +154,10 @@ def test_an_actuator_map_that_double_precision_cannot_invert_is_named(tmp_path, 
     (["--controller", "mrac", "--gamma", "0"], "MRAC gamma must be positive and finite (--gamma)"),
     (["--controller", "twisting", "--nu", "1"], "(--nu, --mu)"),
     (["--controller", "lead", "--crossover", "-1"], "(--crossover)"),
-    (["--controller", "lqr", "--inertia", "0"], "plant inertia must be positive and finite (--inertia)"),
-    (["--controller", "lqr", "--design-inertia", "nan"], "design inertia must be positive and finite (--design-inertia)"),
+    (["--controller", "lqr", "--inertia", "0"],
+     "plant inertia must be positive and finite (--inertia)"),
+    (["--controller", "lqr", "--design-inertia", "nan"],
+     "design inertia must be positive and finite (--design-inertia)"),
     (["--controller", "lqr", "--tf", "inf"], "t_f must be finite (--tf)"),
 ])
 def test_messages_name_the_flag(capsys, argv, message):

@@ -233,7 +233,7 @@ def test_floating_body():
 
         plant.AddRigidBody("free", SpatialInertia(1.0, [0, 0, 0], UnitInertia.SolidSphere(0.1)))
 
-    with pytest.raises(ModelError, match="has no actuator.*floating"):
+    with pytest.raises(ModelError, match=r"has no actuator.*floating"):
         check_decoupling(pendulum(0.0, extra=free_body))
 
 

@@ -163,7 +163,7 @@ def test_any_drake_warning_is_an_error(tmp_path):
 
 
 def test_no_actuators(tmp_path):
-    with pytest.raises(ModelError, match="no actuators.*<transmission>"):
+    with pytest.raises(ModelError, match=r"no actuators.*<transmission>"):
         load_model(write(tmp_path, two_link_urdf(transmissions=())))
 
 
@@ -188,7 +188,7 @@ def test_map_joint_without_transmission(tmp_path):
 
 def test_map_without_namespace_declaration(tmp_path):
     text = two_link_urdf(namespace=False, actuator_map=map_element(("a", [("j1", 1)])))
-    with pytest.raises(ModelError, match="unbound prefix.*xmlns:decoupled"):
+    with pytest.raises(ModelError, match=r"unbound prefix.*xmlns:decoupled"):
         load_model(write(tmp_path, text))
 
 

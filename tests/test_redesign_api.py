@@ -66,7 +66,7 @@ def test_bad_arguments(kwargs, error, match):
 def test_bad_models():
     with pytest.raises(InputError, match="model must be a URDF path"):
         redesign(42, envelope=0.2)
-    with pytest.raises(ModelError, match="'arm' is floating|body 'base' is floating"):
+    with pytest.raises(ModelError, match=r"'arm' is floating|body 'base' is floating"):
         redesign(_free_body_plant(), envelope=0.2)
     from pydrake.multibody.plant import MultibodyPlant
 

@@ -12,17 +12,30 @@ from decoupled.models.loading import load_model
 KEYS = {"feasible", "total_added_mass", "added_mass", "actuator_map", "actuator_inertias",
         "objective", "solver", "solve_time", "output", "check"}
 
-PRISMATIC = """<?xml version="1.0"?>
-<robot name="slider">
-  <link name="world"/>
-  <link name="link_1"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
-  <link name="link_2"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
-  <joint name="joint_1" type="revolute"><parent link="world"/><child link="link_1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
-  <joint name="joint_2" type="prismatic"><parent link="link_1"/><child link="link_2"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="10" velocity="1"/></joint>
-  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type><joint name="joint_1"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint><actuator name="a1"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-  <transmission name="t2"><type>transmission_interface/SimpleTransmission</type><joint name="joint_2"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint><actuator name="a2"><mechanicalReduction>1</mechanicalReduction></actuator></transmission>
-</robot>
-"""
+PRISMATIC = (
+    '<?xml version="1.0"?>\n'
+    '<robot name="slider">\n'
+    '  <link name="world"/>\n'
+    '  <link name="link_1"><inertial><mass value="1"/>'
+    '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>\n'
+    '  <link name="link_2"><inertial><mass value="1"/>'
+    '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>\n'
+    '  <joint name="joint_1" type="revolute"><parent link="world"/><child link="link_1"/>'
+    '<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>\n'
+    '  <joint name="joint_2" type="prismatic"><parent link="link_1"/><child link="link_2"/>'
+    '<axis xyz="1 0 0"/><limit lower="0" upper="1" effort="10" velocity="1"/></joint>\n'
+    '  <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>'
+    '<joint name="joint_1">'
+    '<hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>'
+    '<actuator name="a1"><mechanicalReduction>1</mechanicalReduction></actuator>'
+    '</transmission>\n'
+    '  <transmission name="t2"><type>transmission_interface/SimpleTransmission</type>'
+    '<joint name="joint_2">'
+    '<hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>'
+    '<actuator name="a2"><mechanicalReduction>1</mechanicalReduction></actuator>'
+    '</transmission>\n'
+    '</robot>\n'
+)
 
 FLOATING = PRISMATIC.replace('<joint name="joint_1" type="revolute"><parent link="world"/>',
                              '<joint name="base" type="floating"><parent link="world"/>'

@@ -15,7 +15,8 @@ from decoupled.redesign.regressor import build_regressor, exact_grids
 @pytest.fixture(scope="module", params=["kr16_original", "2r_coupled", "planar", "turntable"])
 def model(request, tmp_path_factory):
     if request.param == "planar":
-        path = arms.write(arms.planar_arm(**arms.THREE_LINK), tmp_path_factory.mktemp("a") / "p.urdf")
+        path = arms.write(arms.planar_arm(**arms.THREE_LINK),
+                          tmp_path_factory.mktemp("a") / "p.urdf")
         return load_model(path)
     if request.param == "turntable":
         arm = arms.turntable_arm(masses=(5.0, 4.0, 3.0, 2.0), lengths=(0.3, 0.4, 0.3, 0.2))

@@ -27,21 +27,26 @@ def _user_urdf(tmp_path):
   <!-- Vertical. -->''') == 1
     text = text.replace('''    </visual>
   </link>
-  <!-- Vertical. -->''', '''    </visual>
-    <!-- user note: the arm tube -->
-    <visual name="arm_tube">
-      <origin xyz="0.175 0 0.07" rpy="0 1.5707963267948966 0"/>
-      <geometry><drake:capsule radius="0.02" length="0.35"/></geometry>
-      <material name="blue"/>
-    </visual>
-    <collision name="tool"><origin xyz="0.35 0 0.07"/><geometry><sphere radius="0.04"/></geometry></collision>
-  </link>
-  <!-- Vertical. -->''')
-    text = text.replace("</robot>", '''  <decoupled:actuator_map>
-    <decoupled:actuator name="base_motor"><decoupled:joint name="joint_1" coefficient="1"/></decoupled:actuator>
-    <decoupled:actuator name="arm_motor"><decoupled:joint name="joint_2" coefficient="1"/></decoupled:actuator>
-  </decoupled:actuator_map>
-</robot>''')
+  <!-- Vertical. -->''', "\n".join([
+        "    </visual>",
+        "    <!-- user note: the arm tube -->",
+        '    <visual name="arm_tube">',
+        '      <origin xyz="0.175 0 0.07" rpy="0 1.5707963267948966 0"/>',
+        '      <geometry><drake:capsule radius="0.02" length="0.35"/></geometry>',
+        '      <material name="blue"/>',
+        "    </visual>",
+        '    <collision name="tool"><origin xyz="0.35 0 0.07"/>'
+        '<geometry><sphere radius="0.04"/></geometry></collision>',
+        "  </link>",
+        "  <!-- Vertical. -->"]))
+    text = text.replace("</robot>", "\n".join([
+        "  <decoupled:actuator_map>",
+        '    <decoupled:actuator name="base_motor">'
+        '<decoupled:joint name="joint_1" coefficient="1"/></decoupled:actuator>',
+        '    <decoupled:actuator name="arm_motor">'
+        '<decoupled:joint name="joint_2" coefficient="1"/></decoupled:actuator>',
+        "  </decoupled:actuator_map>",
+        "</robot>"]))
     path = tmp_path / "user_arm.urdf"
     path.write_text(text)
     return path
@@ -127,7 +132,8 @@ def test_counterweight_visuals_match_the_design(written):
     np.testing.assert_allclose(pose.rotation().matrix(), ellipsoid.rotation, atol=1e-9)
     markers = sorted(name for name in shapes if name.startswith(f"{VISUAL_NAME}_mass"))
     atoms = added.point_masses()
-    assert len(markers) == len(atoms) == np.linalg.matrix_rank(added.pseudo_inertia, 1e-9 * added.mass)
+    rank = np.linalg.matrix_rank(added.pseudo_inertia, 1e-9 * added.mass)
+    assert len(markers) == len(atoms) == rank
     for name, atom in zip(markers, atoms):
         np.testing.assert_allclose(shapes[name][1].translation(), atom.position, atol=1e-12)
     document = added.to_dict()
@@ -154,7 +160,7 @@ def test_a_decoupled_arm_needs_nothing(tmp_path):
 
 def test_output_errors(written, tmp_path):
     _, result, _ = written
-    with pytest.raises(InputError, match="must end in .urdf"):
+    with pytest.raises(InputError, match=r"must end in \.urdf"):
         result.to_urdf(tmp_path / "arm.xml")
     with pytest.raises(InputError, match="does not exist"):
         result.to_urdf(tmp_path / "missing" / "arm.urdf")

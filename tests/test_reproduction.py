@@ -208,7 +208,7 @@ def test_diagram_task_without_dot_writes_the_source_and_says_so(tmp_path, monkey
 def test_a_figure_without_a_caption_is_refused():
     from decoupled.reproduction.report import build_report
 
-    with pytest.raises(ValueError, match="figures without a caption: fig05_x.png"):
+    with pytest.raises(ValueError, match=r"figures without a caption: fig05_x\.png"):
         build_report({}, {}, {}, figures=["fig05_x.png"], diagrams=[], wall_time=1.0,
                      workers=1, captions={})
 

@@ -128,7 +128,7 @@ def test_scalar_and_vector_friction_agree():
 
 def test_output_path_checks(tmp_path):
     assert check_output_path(tmp_path / "a.png", (".png",)) == tmp_path / "a.png"
-    with pytest.raises(InputError, match="must end in .png"):
+    with pytest.raises(InputError, match=r"must end in \.png"):
         check_output_path(tmp_path / "a.txt", (".png",))
     with pytest.raises(InputError, match="does not exist"):
         check_output_path(tmp_path / "missing" / "a.png")
@@ -137,7 +137,7 @@ def test_output_path_checks(tmp_path):
     (tmp_path / "f").write_text("")
     with pytest.raises(InputError, match="is not a folder"):
         check_output_path(tmp_path / "f" / "a.png")
-    with pytest.raises(InputError, match="cannot create folder .*f/sub: Not a directory"):
+    with pytest.raises(InputError, match=r"cannot create folder .*f/sub: Not a directory"):
         make_folder(tmp_path / "f" / "sub")
 
 

@@ -70,7 +70,8 @@ def test_stribeck_dip():
 def test_scaled(factor):
     p = StribeckParameters()
     q = p.scaled(factor)
-    assert (q.coulomb, q.static, q.viscous) == pytest.approx((factor * FC, factor * FS, factor * FV))
+    assert (q.coulomb, q.static, q.viscous) == pytest.approx(
+        (factor * FC, factor * FS, factor * FV))
     assert (q.stribeck_velocity, q.exponent) == (VS, BETA)   # not torques: unchanged
     for v in (-20.0, -0.3, 0.0, 0.7, 5.0, 60.0):
         assert q.torque(v) == pytest.approx(factor * p.torque(v), rel=1e-14, abs=1e-300)

@@ -72,7 +72,8 @@ def test_friction_ports():
 
 
 @pytest.mark.parametrize("inertia", [0.4, 72.0])
-@pytest.mark.parametrize("theta, theta_dot, u", [(0.0, 0.0, 2.5), (1.2, -3.0, -7.0), (-0.5, 4.0, 0.0)])
+@pytest.mark.parametrize("theta, theta_dot, u",
+                         [(0.0, 0.0, 2.5), (1.2, -3.0, -7.0), (-0.5, 4.0, 0.0)])
 def test_frictionless_derivatives(inertia, theta, theta_dot, u):
     plant = JointPlant(inertia)
     context = plant_context(plant, theta, theta_dot, u)

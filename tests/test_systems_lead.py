@@ -38,7 +38,8 @@ def real_crossover(design, inertia):
     system = lead_compensator(design)
 
     def loop(w):
-        return transfer(system.A(), system.B(), system.C(), system.D(), 1j * w) / (inertia * (1j * w) ** 2)
+        return (transfer(system.A(), system.B(), system.C(), system.D(), 1j * w)
+                / (inertia * (1j * w) ** 2))
 
     w = brentq(lambda w: abs(loop(w)) - 1.0, 1e-3, 1e7, xtol=1e-12, rtol=1e-14)
     return w, 180.0 + math.degrees(cmath.phase(loop(w)))

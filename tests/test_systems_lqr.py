@@ -82,7 +82,8 @@ def test_controller_output_is_state_error_feedback(x, xd):
     c.GetInputPort("desired_state").FixValue(context, xd)
     k1, k2 = closed_form(q1, q2, r, inertia)
     expected = k1 * (xd[0] - x[0]) + k2 * (xd[1] - x[1])
-    assert c.GetOutputPort("control").Eval(context)[0] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    assert c.GetOutputPort("control").Eval(context)[0] == pytest.approx(expected, rel=1e-9,
+                                                                         abs=1e-9)
 
 
 @pytest.mark.parametrize("r", [0.0, -0.05, math.nan, math.inf])

@@ -11,7 +11,8 @@ from pydrake.systems.primitives import ConstantVectorSource, Sine
 from decoupled.errors import InputError
 from decoupled.systems.metrics import TrackingMetrics, peak_magnitude
 
-SCALES = [dict(), dict(error_scale=1e-4, torque_scale=3.14), dict(error_scale=2.0, torque_scale=452.0)]
+SCALES = [dict(), dict(error_scale=1e-4, torque_scale=3.14),
+          dict(error_scale=2.0, torque_scale=452.0)]
 
 
 def test_ports_and_feedthrough():

@@ -83,7 +83,7 @@ def test_positions_from_degrees(scenes):
     scene = scenes["kr16_original"]
     assert np.allclose(scene.positions_from_degrees([90, 0, -45]),
                        [math.pi / 2, 0, -math.pi / 4])
-    with pytest.raises(InputError, match="has 3 joints .* got 2 value"):
+    with pytest.raises(InputError, match=r"has 3 joints .* got 2 value"):
         scene.positions_from_degrees([1, 2])
     with pytest.raises(InputError, match="must be finite"):
         scene.set_positions([0, math.nan, 0])

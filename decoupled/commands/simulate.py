@@ -182,7 +182,8 @@ def summary(result, args) -> str:
         f"  reference        {p['theta_0']:g} → {p['theta_f']:.6g} rad "
         f"({math.degrees(p['theta_f'] - p['theta_0']):.4g}° travel) in {p['tf']:g} s, "
         "bang-bang eq. (18)",
-        f"  friction         {'none' if p['friction'] is None else f'Stribeck × {args.friction_scale:g}'}",
+        "  friction         "
+        f"{'none' if p['friction'] is None else f'Stribeck × {args.friction_scale:g}'}",
         "  parameters       " + text.items(p["controller_parameters"]),
         "  design gains     " + text.items(p["gains"]),
         f"  ISE              {result.ise:.6g} rad²·s  (paper's column ∫e²dt / h with "

@@ -61,7 +61,8 @@ class MracSpec(ControllerSpec):
               inertia: float) -> MracParameters:
         """γ · I / I_ref, λ unchanged: the relative estimate Î/I then adapts at
         the reference rate (d(Î/I)/dt = −(γ/I) v s)."""
-        return dataclasses.replace(parameters, gamma=parameters.gamma * (inertia / reference_inertia))
+        return dataclasses.replace(parameters,
+                                   gamma=parameters.gamma * (inertia / reference_inertia))
 
     def batched(self, parameters, design_inertias) -> BatchedMrac:
         for p in parameters:

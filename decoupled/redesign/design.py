@@ -83,11 +83,11 @@ def redesign(model, *, envelope, links=None, actuator_map="auto", objective="mas
         raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     if solver not in program.SOLVERS:
         raise InputError(f"solver must be one of {', '.join(program.SOLVERS)}, got {solver!r}")
-    if max_added_mass is not None:
-        if (isinstance(max_added_mass, bool) or not isinstance(max_added_mass, (int, float))
-                or not math.isfinite(max_added_mass) or max_added_mass < 0):
-            raise InputError(f"max_added_mass must be a finite number >= 0 kg, got "
-                             f"{max_added_mass!r}")
+    if max_added_mass is not None and (
+            isinstance(max_added_mass, bool) or not isinstance(max_added_mass, (int, float))
+            or not math.isfinite(max_added_mass) or max_added_mass < 0):
+        raise InputError(f"max_added_mass must be a finite number >= 0 kg, got "
+                         f"{max_added_mass!r}")
     if objective == "inertia" and max_added_mass is None:
         raise InputError("the inertia objective needs a limit on the added mass "
                          "(--max-added-mass): a counterweight that balances a moment h at "
@@ -360,7 +360,8 @@ class _Search:
                                  else self._value(self._physical(result.x), system, objective))
                 if record:
                     self.attempts.append(Attempt(
-                        tuple(tuple(float(v) for v in row) for row in candidate.actuator_map.matrix),
+                        tuple(tuple(float(v) for v in row)
+                              for row in candidate.actuator_map.matrix),
                         candidate.relocations, status, value))
                 if value is not None and (best is None or value < best[0]):
                     best = (value, candidate, system, result.x)

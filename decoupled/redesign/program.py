@@ -90,7 +90,8 @@ def _solver(name: str):
         solver = ScsSolver()
         options.SetOption(ScsSolver.id(), "eps_abs", 1e-9)
         options.SetOption(ScsSolver.id(), "eps_rel", 1e-9)
-        options.SetOption(ScsSolver.id(), "max_iters", 20000)  # feasible cases converge in far fewer
+        # feasible cases converge in far fewer
+        options.SetOption(ScsSolver.id(), "max_iters", 20000)
     else:
         raise ValueError(f"unknown solver {name!r}")
     return solver, options

@@ -56,7 +56,8 @@ def lead_rule(margins) -> str:
             f"{design.crossover:g} rad/s, not the loop's phase margin: at φm = 70° the loop "
             f"really crosses over at {w70:.4g} rad/s with {pm70:.3g}° of margin, at φm = 6° at "
             f"{w6:.4g} rad/s with {pm6:.3g}° (see the margins table). "
-            f"`decoupled simulate --controller lead --lead-rule textbook` designs the textbook way.")
+            f"`decoupled simulate --controller lead --lead-rule textbook` designs the textbook "
+            f"way.")
 
 
 def friction_sign(row_results: dict, as_printed: dict) -> str:
@@ -66,9 +67,10 @@ def friction_sign(row_results: dict, as_printed: dict) -> str:
     wrong = (as_printed["ise_paper"], as_printed["max_torque"])
     return (f"**Friction must oppose motion.** Eq. (29) prints I θ̈ = u + τf, which with τf of "
             f"eq. (30) pushes the joint along its motion. Table V's MRAC 2R row with −τf: ISE "
-            f"{ours[0]:.5g} ({percent(relative_difference(ours[0], p['ise']))}), MT {ours[1]:.5g} N·m "
-            f"({percent(relative_difference(ours[1], p['max_torque']))}); with the printed +τf: ISE "
-            f"{wrong[0]:.5g} ({percent(relative_difference(wrong[0], p['ise']))}), MT {wrong[1]:.5g} N·m "
+            f"{ours[0]:.5g} ({percent(relative_difference(ours[0], p['ise']))}), "
+            f"MT {ours[1]:.5g} N·m ({percent(relative_difference(ours[1], p['max_torque']))}); "
+            f"with the printed +τf: ISE {wrong[0]:.5g} "
+            f"({percent(relative_difference(wrong[0], p['ise']))}), MT {wrong[1]:.5g} N·m "
             f"({percent(relative_difference(wrong[1], p['max_torque']))}).")
 
 
@@ -79,13 +81,14 @@ def lqr_3r(row_results: dict) -> str:
     r = row_results["section3_lqr_3r/lqr"]
     t_f = PAPER_PROFILE.t_f
     rms = math.sqrt(r["joule"] / t_f)
-    return (f"**3R LQR: weights not printed, max torque misprinted.** Q = diag({a.lqr.q_position:g}, "
-            f"{a.lqr.q_velocity:g}), R = {a.lqr.r:g} give K = [{K[0]:.6g}, {K[1]:.6g}] with Drake's "
-            f"LQR at I = {a.design_inertia:g} kg·m², against the printed [{printed_K[0]:g}, "
-            f"{printed_K[1]:g}]. The text prints the max torque as 3.64×10⁵ N·m; we get "
-            f"{r['max_torque']:.4g} N·m, and the printed Joule value {r['printed']['joule']:g} N²·m²·s "
-            f"itself implies an RMS torque of √(J/tf) ≈ {math.sqrt(r['printed']['joule'] / t_f):.4g} N·m "
-            f"(ours {rms:.4g}), so 3.64×10² is meant. The 3R lead gain K0 = "
+    return (f"**3R LQR: weights not printed, max torque misprinted.** "
+            f"Q = diag({a.lqr.q_position:g}, {a.lqr.q_velocity:g}), R = {a.lqr.r:g} give "
+            f"K = [{K[0]:.6g}, {K[1]:.6g}] with Drake's LQR at I = {a.design_inertia:g} kg·m², "
+            f"against the printed [{printed_K[0]:g}, {printed_K[1]:g}]. The text prints the max "
+            f"torque as 3.64×10⁵ N·m; we get {r['max_torque']:.4g} N·m, and the printed Joule "
+            f"value {r['printed']['joule']:g} N²·m²·s itself implies an RMS torque of √(J/tf) ≈ "
+            f"{math.sqrt(r['printed']['joule'] / t_f):.4g} N·m (ours {rms:.4g}), so 3.64×10² is "
+            f"meant. The 3R lead gain K0 = "
             f"{a.lead.gain:g} N·m/rad is not printed either; it reproduces Table III.")
 
 
@@ -97,7 +100,8 @@ def redesign() -> str:
     formula = kr16.paper_formula_inertias()
     ours = kr16.redesign()
     inertias = ours.actuator_inertias
-    return (f"**The 3R redesign as printed is not a rigid body.** Condition (12) with Table I gives "
+    return (f"**The 3R redesign as printed is not a rigid body.** "
+            f"Condition (12) with Table I gives "
             f"link 2 the principal moments ({moments[0]:.4g}, {moments[1]:.4g}, {moments[2]:.4g}) "
             f"kg·m²: {moments[0]:.4g} > {moments[1]:.4g} + {moments[2]:.4g} violates the triangle "
             f"inequality, and Drake's parser would only warn and substitute another inertia (we "
@@ -106,8 +110,8 @@ def redesign() -> str:
             f"simulated 57.6 is closest to the second, although the text calls it the first "
             f"link's. Our physically valid redesign (`urdf/kr16_decoupled.urdf`, counterweight "
             f"pairs, masses {', '.join(f'{m:.4g}' for m in ours.masses)} kg) has actuator "
-            f"inertias ({inertias[0]:.4g}, {inertias[1]:.4g}, {inertias[2]:.4g}) kg·m². Tables III–V "
-            f"are reproduced at the paper's 57.6 / 72 kg·m², as printed.")
+            f"inertias ({inertias[0]:.4g}, {inertias[1]:.4g}, {inertias[2]:.4g}) kg·m². "
+            f"Tables III–V are reproduced at the paper's 57.6 / 72 kg·m², as printed.")
 
 
 def twisting_integrators(row_results: dict, extras: dict) -> list[str]:
@@ -127,7 +131,8 @@ def twisting_integrators(row_results: dict, extras: dict) -> list[str]:
         for label, r in runs:
             rows.append(f"| {robot} | {label} | {r['ise_paper']:.5g} | "
                         f"{percent(relative_difference(r['ise_paper'], printed['ise']))} | "
-                        f"{r['joule']:.6g} | {percent(relative_difference(r['joule'], printed['joule']))} | "
+                        f"{r['joule']:.6g} | "
+                        f"{percent(relative_difference(r['joule'], printed['joule']))} | "
                         f"{r['max_torque']:.6g} | "
                         f"{percent(relative_difference(r['max_torque'], printed['max_torque']))} |")
     return rows

@@ -112,8 +112,10 @@ def metric_table(rows: list[dict], id_header: list[str], id_fields: list[str]) -
 
 
 TABLE_TITLES = {
-    "table2_lead_2r": ("Table II: lead compensator, decoupled 2R", ["φm (deg)"], ["phase_lead_deg"]),
-    "table3_lead_3r": ("Table III: lead compensator, decoupled 3R", ["φm (deg)"], ["phase_lead_deg"]),
+    "table2_lead_2r": ("Table II: lead compensator, decoupled 2R", ["φm (deg)"],
+                       ["phase_lead_deg"]),
+    "table3_lead_3r": ("Table III: lead compensator, decoupled 3R", ["φm (deg)"],
+                       ["phase_lead_deg"]),
     "section3_lqr_3r": ("Section 3.3: LQR, decoupled 3R", ["controller"], ["controller"]),
     "table4_uncertainty": ("Table IV: parameter uncertainty", ["arm", "controller"],
                            ["robot", "controller"]),

@@ -46,7 +46,8 @@ class StribeckParameters:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
             if not (math.isfinite(value) and value >= 0):
-                raise InputError(f"friction {field.name} must be finite and non-negative, got {value}")
+                raise InputError(f"friction {field.name} must be finite and non-negative, "
+                                 f"got {value}")
         if self.stribeck_velocity <= 0 or self.exponent <= 0:
             raise InputError("friction stribeck_velocity and exponent must be positive")
 

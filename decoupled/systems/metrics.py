@@ -55,7 +55,8 @@ def peak_magnitude(times, values, breaks=()) -> float:
     if len(y) < 3:
         return best
     breaks = np.asarray(breaks, dtype=float)
-    inner = np.nonzero((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:]) & (y[1:-1] >= best * (1 - 1e-3)))[0] + 1
+    inner = np.nonzero((y[1:-1] >= y[:-2]) & (y[1:-1] >= y[2:])
+                       & (y[1:-1] >= best * (1 - 1e-3)))[0] + 1
     for k in inner:
         t0, t1, t2 = t[k - 1], t[k], t[k + 1]
         if np.any((breaks > t0) & (breaks <= t2)) or not (t0 < t1 < t2):

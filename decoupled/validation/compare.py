@@ -477,7 +477,8 @@ def _run_arm(model, role: str, options: ValidationOptions, *, gains, friction, c
                                 design_inertias=options.design_inertia, report=report)
     for parameters in design.parameters:
         controllers.spec_of(parameters).check_integration(parameters, config)
-    check_duration(horizon, config.max_step_size, options.max_steps, f"{model.name}: the closed loop")
+    check_duration(horizon, config.max_step_size, options.max_steps,
+                   f"{model.name}: the closed loop")
     loop = build_arm_loop(model, design, reference, friction=friction,
                           enforce_effort_limits=options.enforce_effort_limits)
     try:
