@@ -135,3 +135,10 @@ def test_installed_copy_does_not_regenerate_into_site_packages(installed_wheel):
                           cwd=elsewhere, capture_output=True, text=True)
     assert done.returncode == 2
     assert "not in a checkout's urdf/ folder; give a folder to write to (--out DIR)" in done.stderr
+
+
+def test_ci_runs_exactly_the_readmes_test_command():
+    root = Path(__file__).resolve().parents[1]
+    command = (root / ".ci" / "run").read_text().strip().splitlines()[-1]
+    assert command.startswith("python3.11 -m venv .venv && ") and "pytest" in command
+    assert f"```bash\n{command}\n```" in (root / "README.md").read_text()
