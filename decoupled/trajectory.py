@@ -108,5 +108,22 @@ class BangBangProfile:
             np.array([[0.0, self.acceleration * half, 0.0]]))
 
     def sample(self, times) -> np.ndarray:
-        """Vectorised (θd, θ̇d, θ̈d) at each time: an array of shape (3, N)."""
-        return np.array([self(float(t)) for t in np.asarray(times, dtype=float)]).T
+        """Vectorised (θd, θ̇d, θ̈d) at each time: an array of shape (3, N), the
+        same numbers as :meth:`__call__` at each time."""
+        t = np.asarray(times, dtype=float).reshape(-1)
+        a, half, t_f = self.acceleration, 0.5 * self.t_f, self.t_f
+        out = np.empty((3, t.size))
+        out[0], out[1], out[2] = self.theta_f, 0.0, 0.0  # after tf
+        rising = (t >= 0.0) & (t < half)
+        falling = (t >= half) & (t <= t_f)
+        before = t < 0.0
+        out[:, before] = np.array([[self.theta_0], [0.0], [0.0]])
+        tr = t[rising]
+        out[0, rising] = self.theta_0 + 0.5 * a * tr * tr
+        out[1, rising] = a * tr
+        out[2, rising] = a
+        r = t_f - t[falling]
+        out[0, falling] = self.theta_f - 0.5 * a * r * r
+        out[1, falling] = a * r
+        out[2, falling] = -a
+        return out

@@ -166,3 +166,14 @@ def test_simulator_steps_land_on_the_switches():
     # Without continuous state the simulator goes event to event: k·tf/2.
     assert times[:3] == [0.0, 0.35, 0.7]          # tf/2 and tf exactly
     assert times[3:] == pytest.approx([1.05, 1.4, 1.6], abs=1e-15)
+
+
+@pytest.mark.parametrize("theta_0, theta_f, t_f", [(0.0, 1.5708, 1.0), (0.3, -1.2, 0.7),
+                                                  (1.0, 1.0, 2.0)])
+def test_sample_is_the_pointwise_profile_bit_for_bit(theta_0, theta_f, t_f):
+    from decoupled.trajectory import BangBangProfile as Profile
+
+    profile = Profile(theta_0, theta_f, t_f)
+    t = np.concatenate([np.linspace(-0.5, 1.5 * t_f, 2001), [0.0, t_f / 2, t_f]])
+    expected = np.array([profile(float(x)) for x in t]).T
+    np.testing.assert_array_equal(profile.sample(t), expected)
