@@ -95,18 +95,24 @@ def _statistics(simulator) -> dict:
             "derivative_evaluations": integrator.get_num_derivative_evaluations()}
 
 
-def _run_diagram(loop, *, duration, config, record, max_steps, max_wall_time,
-                 what) -> LoopRun:
+def _diagram_simulator(loop, logged, config: SimulatorConfig):
+    """A Simulator of ``loop`` alone in a Diagram, logging its ports ``logged``
+    at every step, with ``config`` applied (and caching off for the schemes
+    that restart rejected steps from stale caches)."""
     builder = DiagramBuilder()
     builder.AddNamedSystem("loop", loop)
-    loggers = {port: LogVectorOutput(loop.GetOutputPort(port), builder)
-               for port in (RECORDED if record else ())}
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
+    loggers = {port: LogVectorOutput(loop.GetOutputPort(port), builder) for port in logged}
+    simulator = Simulator(builder.Build())
     ApplySimulatorConfig(config, simulator)
-    context = simulator.get_mutable_context()
     if config.use_error_control and config.integration_scheme in STALE_CACHE_SCHEMES:
-        context.DisableCaching()
+        simulator.get_mutable_context().DisableCaching()
+    return simulator, loggers
+
+
+def _run_diagram(loop, *, duration, config, record, max_steps, max_wall_time,
+                 what) -> LoopRun:
+    simulator, loggers = _diagram_simulator(loop, RECORDED if record else (), config)
+    context = simulator.get_mutable_context()
     loop_context = loop.GetMyContextFromRoot(context)
     wall_time = advance(simulator, duration, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what)
@@ -186,15 +192,8 @@ def run_arm_loop(loop, *, engine: str = "compiled", horizon: float,
 
 
 def _run_arm_diagram(loop, *, horizon, config, max_steps, max_wall_time, what) -> ArmRun:
-    builder = DiagramBuilder()
-    builder.AddNamedSystem("loop", loop)
-    loggers = {name: LogVectorOutput(loop.GetOutputPort(name), builder) for name in _ARM_LOGGED}
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(config, simulator)
+    simulator, loggers = _diagram_simulator(loop, _ARM_LOGGED, config)
     context = simulator.get_mutable_context()
-    if config.use_error_control and config.integration_scheme in STALE_CACHE_SCHEMES:
-        context.DisableCaching()
     loop.set_initial_state(context)
     loop_context = loop.GetMyContextFromRoot(context)
     wall_time = advance(simulator, horizon, max_steps=max_steps,

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.symbolic import Evaluate, Expression, Variable
+from pydrake.symbolic import Expression, Variable
 from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.primitives import (
     Demultiplexer,
@@ -157,13 +157,7 @@ class CompiledArmLoop(Diagram):
         env.update(zip(self._state, self._plant.GetPositionsAndVelocities(plant_context),
                        strict=True))
         env[self._flat.time] = context.get_time()
-        ports = [self._flat.output(name) for name in names]
-        flat = Evaluate(np.concatenate(ports), env).reshape(-1)
-        out, start = {}, 0
-        for name, port in zip(names, ports, strict=False):
-            out[name] = flat[start:start + len(port)]
-            start += len(port)
-        return out
+        return self._flat.evaluate_outputs(names, env)
 
     def _log(self, sink, root_context):
         return sink.GetLog(sink.GetMyContextFromRoot(root_context))

@@ -30,7 +30,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-from pydrake.symbolic import Expression, ExpressionKind, Variable
+from pydrake.symbolic import Evaluate, Expression, ExpressionKind, Variable
 from pydrake.systems.framework import Diagram, InputPortIndex, OutputPortIndex, System
 
 from decoupled.errors import InputError
@@ -243,6 +243,17 @@ class FlatDiagram:
         """The expressions of the diagram's exported output port ``name``."""
         port = self._diagram.GetOutputPort(name)
         return self.subsystem_output(*self._diagram.get_output_port_locator(port.get_index()))
+
+    def evaluate_outputs(self, names, env: Mapping) -> dict[str, np.ndarray]:
+        """The exported output ports ``names`` evaluated at ``env`` (a value for
+        the time, every state variable and any other variable they use)."""
+        ports = [self.output(name) for name in names]
+        flat = Evaluate(np.concatenate(ports), env).reshape(-1)
+        out, start = {}, 0
+        for name, port in zip(names, ports):
+            out[name] = flat[start:start + len(port)]
+            start += len(port)
+        return out
 
     def _derivatives(self, system: System) -> np.ndarray:
         leaf = self._leaf(system)

@@ -22,7 +22,7 @@ rounding (the tests hold them to 1e-9).
 from __future__ import annotations
 
 import numpy as np
-from pydrake.symbolic import Evaluate, Variable
+from pydrake.symbolic import Variable
 from pydrake.systems.framework import Diagram, DiagramBuilder, TriggerType
 from pydrake.systems.primitives import SymbolicVectorSystem, VectorLogSink
 
@@ -110,13 +110,7 @@ class CompiledLoop(Diagram):
         state = context.get_continuous_state_vector().CopyToVector()
         env = dict(zip(self._flat.state, state, strict=True))
         env[self._flat.time] = context.get_time()
-        ports = [self._flat.output(name) for name in names]
-        flat = Evaluate(np.concatenate(ports), env).reshape(-1)
-        out, start = {}, 0
-        for name, port in zip(names, ports, strict=False):
-            out[name] = flat[start:start + len(port)]
-            start += len(port)
-        return out
+        return self._flat.evaluate_outputs(names, env)
 
     def signals(self, root_context) -> tuple[np.ndarray, np.ndarray]:
         """(times (s), logged signals) at every step so far."""

@@ -36,6 +36,16 @@ LINE_STYLES = ("-", "--", ":", "-.")
 METRICS = ("ise", "joule", "max_torque")
 
 
+def _finish(fig, axes, title, path) -> Path:
+    """The legend on the first panel, the title, and the figure saved to ``path``."""
+    axes[0][0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, path)
+    return Path(path)
+
+
 def _columns(table) -> dict:
     """The table as name -> numpy array (text as object arrays), ok runs only."""
     data = {name: table.column(name).to_numpy(zero_copy_only=False)
@@ -83,12 +93,7 @@ def robustness_curves(table, x: str, path, *, group: str | None = None,
         ax.set_xlabel(_label(x))
         ax.set_ylabel(_label(metric))
         ax.grid(True, alpha=0.3, which="both")
-    axes[0][0].legend(fontsize=7)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    save(fig, path)
-    return Path(path)
+    return _finish(fig, axes, title, path)
 
 
 def _binned(xs, ys, bins: int = 12):
@@ -169,12 +174,7 @@ def payload_study(table, path, *, title: str = ""):
             ax.set_xlabel(_label("payload_mass"))
             ax.set_ylabel(_label(metric))
             ax.grid(True, alpha=0.3, which="both")
-    axes[0][0].legend(fontsize=7)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    save(fig, path)
-    return Path(path)
+    return _finish(fig, axes, title, path)
 
 
 def draw_figures(folder) -> list[Path]:
