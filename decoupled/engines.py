@@ -27,7 +27,12 @@ from decoupled.compiled.arm_loop import CompiledArmLoop
 from decoupled.compiled.joint_loop import RECORDED, CompiledLoop
 from decoupled.compiled.reference import bang_bang_samples
 from decoupled.errors import InputError
-from decoupled.stepping import DEFAULT_MAX_STEPS, DEFAULT_MAX_WALL_TIME, advance
+from decoupled.stepping import (
+    DEFAULT_MAX_STEPS,
+    DEFAULT_MAX_WALL_TIME,
+    DivergenceBound,
+    advance,
+)
 
 ENGINES = ("compiled", "diagram")
 
@@ -114,8 +119,16 @@ def _run_diagram(loop, *, duration, config, record, max_steps, max_wall_time,
     simulator, loggers = _diagram_simulator(loop, RECORDED if record else (), config)
     context = simulator.get_mutable_context()
     loop_context = loop.GetMyContextFromRoot(context)
+
+    def errors(root_context):
+        own = loop.GetMyContextFromRoot(root_context)
+        x = loop.GetOutputPort("state").Eval(own)
+        xd = loop.GetOutputPort("desired_state").Eval(own)
+        return x[0] - xd[0], x[1] - xd[1]
+
     wall_time = advance(simulator, duration, max_steps=max_steps,
-                        max_wall_time=max_wall_time, what=what)
+                        max_wall_time=max_wall_time, what=what,
+                        check=DivergenceBound(loop.profile, errors))
     signals = None
     if record:
         logs = {port: logger.FindLog(context) for port, logger in loggers.items()}
@@ -135,8 +148,14 @@ def _run_compiled(loop, *, duration, config, record, max_steps, max_wall_time,
     ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()
     compiled.set_initial_state(context)
+
+    def errors(root_context):
+        v = compiled.values(root_context, ("state", "desired_state"))
+        return v["state"][0] - v["desired_state"][0], v["state"][1] - v["desired_state"][1]
+
     wall_time = advance(simulator, duration, max_steps=max_steps,
-                        max_wall_time=max_wall_time, what=what)
+                        max_wall_time=max_wall_time, what=what,
+                        check=DivergenceBound(loop.profile, errors))
     signals = None
     if record:
         times, data = compiled.signals(context)
@@ -181,6 +200,12 @@ class ArmRun:
 _ARM_LOGGED = ("plant_state", "desired_state", "actuation")
 
 
+def _split_errors(state, desired) -> tuple[np.ndarray, np.ndarray]:
+    """(φ − φd, φ̇ − φ̇d) from the stacked [φ; φ̇] and [φd; φ̇d]."""
+    n = len(state) // 2
+    return state[:n] - desired[:n], state[n:] - desired[n:]
+
+
 def run_arm_loop(loop, *, engine: str = "compiled", horizon: float,
                  config: SimulatorConfig, max_steps: int,
                  max_wall_time: float = DEFAULT_MAX_WALL_TIME, what: str) -> ArmRun:
@@ -196,8 +221,15 @@ def _run_arm_diagram(loop, *, horizon, config, max_steps, max_wall_time, what) -
     context = simulator.get_mutable_context()
     loop.set_initial_state(context)
     loop_context = loop.GetMyContextFromRoot(context)
+
+    def errors(root_context):
+        own = loop.GetMyContextFromRoot(root_context)
+        return _split_errors(loop.GetOutputPort("actuator_state").Eval(own),
+                             loop.GetOutputPort("desired_state").Eval(own))
+
     wall_time = advance(simulator, horizon, max_steps=max_steps,
-                        max_wall_time=max_wall_time, what=what)
+                        max_wall_time=max_wall_time, what=what,
+                        check=DivergenceBound(loop.reference.profiles, errors))
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     times, control = loop.torque_samples(context)
     value = lambda name: loop.GetOutputPort(name).Eval(loop_context).copy()  # noqa: E731
@@ -217,8 +249,14 @@ def _run_arm_compiled(loop, *, horizon, config, max_steps, max_wall_time, what) 
     loop_context = loop.CreateDefaultContext()
     loop.set_initial_state(loop_context)
     compiled.set_initial_state(context, loop_context)
+
+    def errors(root_context):
+        v = compiled.values(root_context, ("actuator_state", "desired_state"))
+        return _split_errors(v["actuator_state"], v["desired_state"])
+
     wall_time = advance(simulator, horizon, max_steps=max_steps,
-                        max_wall_time=max_wall_time, what=what)
+                        max_wall_time=max_wall_time, what=what,
+                        check=DivergenceBound(loop.reference.profiles, errors))
     signals = compiled.signals(context)
     values = compiled.values(context, ("ise", "joule", "tracking_error"))
     desired = np.array([bang_bang_samples(p, signals["time"]) for p in loop.reference.profiles])

@@ -87,6 +87,20 @@ def make_folder(path) -> Path:
     return check_writable_folder(path, what=f"cannot write into {path}")
 
 
+PARTIAL = ".partial-"
+"""Marks the temporary files of :func:`atomic_path` (``.NAME.partial-XXXX.SUFFIX``)."""
+
+
+def remove_partial_files(folder) -> None:
+    """Deletes what writers killed mid-write (e.g. worker processes terminated
+    on Ctrl-C, which cannot clean up) left of :func:`atomic_path` in ``folder``
+    and its subfolders."""
+    for leftover in Path(folder).rglob(f".*{PARTIAL}*"):
+        with contextlib.suppress(OSError):
+            if leftover.is_file():
+                leftover.unlink()
+
+
 @contextlib.contextmanager
 def atomic_path(path):
     """Yields a temporary path beside ``path``; renames it to ``path`` on success.
@@ -95,7 +109,7 @@ def atomic_path(path):
     by extension (matplotlib, Graphviz) behave as for ``path`` itself.
     """
     path = check_output_path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".tmp",
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}{PARTIAL}", suffix=path.suffix or ".tmp",
                                dir=path.parent)
     os.close(fd)
     os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual mode.

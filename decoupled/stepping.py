@@ -19,8 +19,9 @@ of a compiled loop):
   knows its step count in advance and is checked before it starts, then
   advanced in chunks of whole steps. What this cannot bound is a step rate
   that explodes a thousandfold inside one chunk;
-* the caller's final check of the metrics (non-finite, or a final error far
-  beyond the motion).
+* the caller's bound on the state, checked between chunks (for a joint,
+  :class:`DivergenceBound`: errors far beyond the motion's travel or speed),
+  and its final check of the metrics.
 """
 
 from __future__ import annotations
@@ -62,6 +63,10 @@ BUDGET_PER_CHUNK = 0.25
 DEFAULT_MAX_WALL_TIME = 30.0
 """Wall-time budget of one run (s): a run that needs longer is stopped and
 reported (raise it with ``max_wall_time`` / ``--max-wall-time``)."""
+
+DIVERGED = 100.0
+"""A joint whose position or speed error exceeds this multiple of its
+reference's travel or peak speed has diverged (:class:`DivergenceBound`)."""
 
 PROJECT_AFTER = 1000
 """Steps after which the step rate is trusted for a projection (before, the
@@ -122,10 +127,48 @@ def check_budgets(max_steps, max_wall_time) -> tuple[int, float]:
     return int(max_steps), max_wall_time
 
 
+class DivergenceBound:
+    """The bound past which tracking is obviously divergent, derived from the
+    reference of each joint (or actuator): a position error of
+    :data:`DIVERGED` times its travel (at least 1 rad), or a speed error of
+    :data:`DIVERGED` times its peak speed (at least 1 rad/s). ``errors(context)``
+    gives the position errors (rad) and speed errors (rad/s), one per profile
+    in ``profiles`` (or for one ``BangBangProfile``); called with a context,
+    the bound returns None or the reason.
+    """
+
+    def __init__(self, profiles, errors):
+        profiles = list(profiles) if isinstance(profiles, (list, tuple)) else [profiles]
+        spans = np.array([abs(p.theta_f - p.theta_0) for p in profiles])
+        self.position = DIVERGED * np.maximum(spans, 1.0)
+        self.speed = DIVERGED * np.maximum(
+            [2.0 * span / p.t_f for span, p in zip(spans, profiles)], 1.0)
+        self._errors = errors
+        self._many = len(profiles) > 1
+
+    def __call__(self, context) -> str | None:
+        positions, speeds = (np.atleast_1d(np.asarray(e, dtype=float))
+                             for e in self._errors(context))
+        for kind, errors, bounds, unit, scale in (
+                ("tracking", positions, self.position, "rad", "travel"),
+                ("speed", speeds, self.speed, "rad/s", "peak speed")):
+            beyond = np.nonzero(np.abs(errors) > bounds)[0]
+            if beyond.size:
+                i = beyond[0]
+                which = f" of actuator {i + 1}" if self._many else ""
+                return (f"{kind} error{which} {errors[i]:.3g} {unit}, beyond {DIVERGED:g} "
+                        f"times its reference's {scale} ({bounds[i]:.3g} {unit})")
+        return None
+
+
 def advance(simulator: Simulator, duration: float, *, max_steps: int = DEFAULT_MAX_STEPS,
             max_wall_time: float = DEFAULT_MAX_WALL_TIME,
-            what: str = "simulation") -> float:
+            what: str = "simulation", check=None) -> float:
     """Initializes ``simulator`` and advances it to ``duration`` (s); returns the wall time.
+
+    ``check(context)``, if given, is called between chunks (and at the end)
+    and returns None or the reason the run has diverged (e.g.
+    :class:`DivergenceBound`), which stops it.
 
     Raises SimulationError, naming ``what``, if the integrator fails (a step
     below :data:`MINIMUM_STEP`, or a system raising on non-finite values),
@@ -144,12 +187,12 @@ def advance(simulator: Simulator, duration: float, *, max_steps: int = DEFAULT_M
     start = time.perf_counter()
     try:
         simulator.Initialize()
-        budget = _Budget(max_steps, max_wall_time, what, start)
+        budget = _Budget(max_steps, max_wall_time, what, start, check)
         if fixed:
             _advance_fixed(simulator, duration, budget)
         else:
             _advance_in_chunks(simulator, duration, budget)
-        _check_state(context, what)
+        budget.check_state(context)
     except _Stop as e:
         raise SimulationError(str(e)) from None
     except (RuntimeError, OverflowError, ValueError, ZeroDivisionError) as e:
@@ -178,9 +221,20 @@ def check_duration(duration: float, largest_step: float, max_steps: int, what: s
 class _Budget:
     """The step and wall-time budgets of one run, and their messages."""
 
-    def __init__(self, max_steps: int, max_wall_time: float, what: str, start: float):
+    def __init__(self, max_steps: int, max_wall_time: float, what: str, start: float,
+                 check=None):
         self.max_steps, self.max_wall_time, self.what, self.start = (
             max_steps, max_wall_time, what, start)
+        self._check = check
+
+    def check_state(self, context) -> None:
+        """The state finite, and within the caller's bound if it gave one."""
+        _check_state(context, self.what)
+        if self._check is not None:
+            reason = self._check(context)
+            if reason:
+                raise _Stop(f"{self.what} diverged at t = {context.get_time():.6g} s: "
+                            f"{reason}")
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
@@ -228,7 +282,7 @@ def _advance_fixed(simulator, duration, budget: _Budget):
     while True:
         done = min(needed, done + CHUNK_STEPS)
         simulator.AdvanceTo(duration if done == needed else t0 + done * step)
-        _check_state(context, budget.what)
+        budget.check_state(context)
         if done == needed:
             return
         budget.check(integrator.get_num_steps_taken(), context.get_time(), duration, 0.0)
@@ -245,7 +299,7 @@ def _advance_in_chunks(simulator, duration, budget: _Budget):
     while True:
         simulator.AdvanceTo(target)
         now, steps = context.get_time(), integrator.get_num_steps_taken()
-        _check_state(context, budget.what)
+        budget.check_state(context)
         if now >= duration:  # done: the budgets only stop runs that are not
             return
         mean_rate = steps / (now - t0)

@@ -30,6 +30,37 @@ def test_step_budget_stops_a_run_and_says_so():
     assert 800 < steps <= 1000
 
 
+@pytest.mark.parametrize("engine", ["compiled", "diagram"])
+def test_a_diverging_loop_stops_at_its_bound_with_the_reason(engine):
+    import time
+
+    from decoupled.controllers.pid import PidParameters
+
+    # A PID designed for 0.4 kg·m² on a 40 kg·m² joint is unstable (Routh: kd kp < I ki):
+    # by t = 0.35 s the joint spins at 1.7e3 rad/s. Unbounded, the next chunk (to 1 s)
+    # ran for more than ten minutes at ever smaller steps.
+    start = time.perf_counter()
+    with pytest.raises(SimulationError, match=r"pid simulation diverged at t = 0\.3495\d* s: "
+                       r"speed error -1\.74e\+03 rad/s, beyond 100 times its reference's "
+                       r"peak speed \(314 rad/s\)"):
+        simulate(controller=PidParameters(1592.0), plant_inertia=40.0, design_inertia=0.4,
+                 engine=engine)
+    assert time.perf_counter() - start < 10
+
+
+def test_the_divergence_bound_follows_the_reference():
+    from decoupled.stepping import DivergenceBound
+    from decoupled.trajectory import BangBangProfile
+
+    bound = DivergenceBound(BangBangProfile(0.0, 2.0, 0.5), lambda context: context)
+    assert bound.position == pytest.approx([200.0]) and bound.speed == pytest.approx([800.0])
+    assert bound((199.0, -799.0)) is None
+    assert "tracking error 201 rad, beyond 100 times its reference's travel" in bound((201, 0))
+    tiny = DivergenceBound([BangBangProfile(0.0, 1e-6, 1.0)] * 2, lambda context: context)
+    assert tiny.position == pytest.approx([100.0, 100.0])  # at least 1 rad
+    assert tiny(([0.0, 0.0], [0.0, -101.0])).startswith("speed error of actuator 2 -101 rad/s")
+
+
 def test_a_hopeless_run_stops_at_once_saying_what_it_would_need():
     import time
 

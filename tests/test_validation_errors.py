@@ -283,3 +283,16 @@ def test_the_difference_floors_use_the_integrator_accuracy():
     assert _resolved_accuracy(default_simulator_config(accuracy=1e-8)) == 1e-8
     # A fixed step has no accuracy; Drake's unused default (1e-4) is not taken.
     assert _resolved_accuracy(fixed_step_config(1e-4)) == default_simulator_config().accuracy
+
+
+def test_a_diverging_arm_stops_at_its_bound_with_the_reason(capsys):
+    from decoupled.cli import main
+
+    # PID designed for 1 % of each actuator's inertia: unstable; stopped at the first
+    # check past the bound, not at the end of the run.
+    assert main(["validate", "--robot", "2r", "--controller", "pid", "--design-inertia",
+                 "0.004", "--no-computed-torque"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "the closed loop diverged at t = 0.3495" in err
+    assert "speed error of actuator 1" in err

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from decoupled.fileio import remove_partial_files
 from decoupled.reproduction import arm_figures, figures
 from decoupled.reproduction.deviation import torque_deviation
 from decoupled.reproduction.rows import Row, all_rows, table_rows
@@ -292,6 +293,12 @@ def run_all(tasks: list[Task], out_dir: Path, *, workers: int, progress=None) ->
             results[key] = (seconds, payload)
             if progress:
                 progress(len(results), len(tasks), by_key[key], seconds)
+    except BaseException:
+        if pool is not None:  # workers terminated mid-write leave temporary files
+            pool.terminate()
+            pool.join()
+            remove_partial_files(out_dir)
+        raise
     finally:
         if pool is not None:
             pool.terminate()
