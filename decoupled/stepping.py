@@ -17,11 +17,14 @@ of a compiled loop):
   and Ctrl-C is heard. Chunk boundaries depend on step counts only, never on
   the clock, so the numbers are the same on a busy machine. A fixed-step run
   knows its step count in advance and is checked before it starts, then
-  advanced in chunks of whole steps. What this cannot bound is a step rate
-  that explodes a thousandfold inside one chunk;
-* the caller's bound on the state, checked between chunks (for a joint,
-  :class:`DivergenceBound`: errors far beyond the motion's travel or speed),
-  and its final check of the metrics.
+  advanced in chunks of whole steps;
+* the caller's bound on the state, checked between the same chunks (for a
+  joint or an arm's actuators, :class:`DivergenceBound`: errors far beyond
+  the reference's travel or speed), and its final check of the metrics.
+
+What this cannot bound is a step rate that explodes a thousandfold inside one
+chunk while the state stays inside the bound at the chunk's start (a loop
+diverging so slowly is caught at the next check, but that chunk may be long).
 """
 
 from __future__ import annotations
