@@ -228,3 +228,18 @@ def test_a_run_that_does_not_settle_within_the_budget_is_unconverged():
 def test_simulate_batch_reports_its_steps_and_time():
     result = simulate_batch(_runs("lqr", [0.4]), steps=512)
     assert result.steps == 512 and result.wall_time > 0
+
+
+def test_a_run_beyond_the_divergence_bound_is_diverged_as_in_simulate():
+    from decoupled.controllers.pid import PidParameters
+    from decoupled.errors import SimulationError
+
+    # PID designed for 0.4 kg·m²: unstable on the 40 kg·m² joint, fine on 0.4 and 0.6.
+    runs = [JointRun(PidParameters(1592.0), inertia, 0.4) for inertia in (40.0, 0.4, 0.6)]
+    result = simulate_batch(runs, steps=4096)
+    assert result.diverged.tolist() == [True, False, False]
+    assert result.excursion[0] > 1 and np.all(result.excursion[1:] < 1e-3)
+    assert "times its bound (100 times the reference's travel or peak speed)" \
+        in result.reason(0)
+    with pytest.raises(SimulationError, match="diverged"):
+        simulate(controller=runs[0].controller, plant_inertia=40.0, design_inertia=0.4)

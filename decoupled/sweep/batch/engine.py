@@ -55,8 +55,11 @@ class BatchResult:
     Attributes:
         ise: ∫e²dt (rad²·s).   joule: ∫τ²dt (N²·m²·s).   max_torque: max |τ| (N·m).
         final_error: θ − θd at tf (rad).
-        diverged: True for a run whose metrics are non-finite or whose final
-            error exceeds 10 × max(|θf − θ0|, 1 rad), simulate()'s rule.
+        diverged: True for a run whose metrics are non-finite, whose final
+            error exceeds 10 × max(|θf − θ0|, 1 rad), or whose position or
+            speed error exceeded its divergence bound on the way
+            (:class:`decoupled.stepping.DivergenceBound`): simulate()'s rules.
+        excursion: per run, the largest error over its bound (> 1: diverged).
         steps: fixed steps per run.   wall_time: the batch's simulation (s).
     """
 
@@ -67,13 +70,17 @@ class BatchResult:
     diverged: np.ndarray
     steps: int
     wall_time: float
+    excursion: np.ndarray | None = None
 
     def reason(self, i: int) -> str | None:
         """Why run i failed, in words, or None."""
         if not self.diverged[i]:
             return None
+        beyond = ("" if self.excursion is None or not self.excursion[i] > 1 else
+                  f"; an error reached {self.excursion[i]:.3g} times its bound (100 times "
+                  "the reference's travel or peak speed)")
         return (f"diverged: final tracking error {self.final_error[i]:.3g} rad, ISE "
-                f"{self.ise[i]:.3g} rad²·s, max torque {self.max_torque[i]:.3g} N·m")
+                f"{self.ise[i]:.3g} rad²·s, max torque {self.max_torque[i]:.3g} N·m{beyond}")
 
 
 def check_steps(steps: int) -> int:
@@ -133,11 +140,14 @@ def simulate_batch(runs: Sequence[JointRun], *, steps: int,
     with np.errstate(invalid="ignore"):
         finite = np.isfinite(ise) & np.isfinite(joule) & np.isfinite(max_torque) \
             & np.isfinite(final_error)
-        diverged = ~finite | (np.abs(np.where(finite, final_error, 0.0)) > 10.0 * span)
+        excursion = loop.excursion(context)
+        diverged = ~finite | (np.abs(np.where(finite, final_error, 0.0)) > 10.0 * span) \
+            | ~(excursion <= 1.0)
     for array in (ise, joule, max_torque, final_error):
         array[~finite] = np.nan
     return BatchResult(ise=ise, joule=joule, max_torque=max_torque, final_error=final_error,
-                       diverged=diverged, steps=steps, wall_time=wall_time)
+                       diverged=diverged, steps=steps, wall_time=wall_time,
+                       excursion=excursion)
 
 
 def steps_for(time_step: float, t_f: float) -> int:

@@ -26,6 +26,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from decoupled.controllers.batched import BatchedLaw, as_batch
 from decoupled.errors import InputError
+from decoupled.stepping import DIVERGED
 from decoupled.sweep.batch import metrics as peak_sampler
 from decoupled.sweep.batch.plant import BatchedStribeck
 from decoupled.sweep.batch.reference import SWITCH_TIMES, BangBangBatch
@@ -76,8 +77,16 @@ class BatchedJointLoop(LeafSystem):
                                   np.asarray(law.initial_state, dtype=float).reshape(-1),
                                   np.zeros(2 * n)])
         self.DeclareContinuousState(BasicVector(initial), n, n, (self._k + 2) * n)
+        sampler = peak_sampler.initial_samples(n)
+        self._sampler = slice(1, 1 + sampler.size)
+        self._excursion = slice(1 + sampler.size, 1 + sampler.size + n)
+        # DivergenceBound's limits, as simulate() applies them (between its chunks; here
+        # at every step): position error and speed error over travel and peak speed.
+        span = np.abs(reference.theta_f - reference.theta_0)
+        self._position_bound = DIVERGED * np.maximum(span, 1.0)
+        self._speed_bound = DIVERGED * np.maximum(2.0 * span / reference.t_f, 1.0)
         self._discrete = self.DeclareDiscreteState(BasicVector(
-            np.concatenate([[0.0], peak_sampler.initial_samples(n)])))
+            np.concatenate([[0.0], sampler, np.zeros(n)])))
         self.DeclarePerStepDiscreteUpdateEvent(self._sample_step)
         self.DeclarePeriodicUnrestrictedUpdateEvent(SWITCH_TIMES[0], SWITCH_TIMES[0],
                                                     self._switch)
@@ -150,8 +159,11 @@ class BatchedJointLoop(LeafSystem):
 
     def _sample(self, context, values: np.ndarray, segment: int):
         tau = context.get_time()
-        u = self._signals(tau, self._state(context), segment)[4]
-        peak_sampler.fold(values[1:], tau, segment, np.abs(u))
+        e, e_dot, _, _, u = self._signals(tau, self._state(context), segment)
+        peak_sampler.fold(values[self._sampler], tau, segment, np.abs(u))
+        excursion = values[self._excursion]
+        np.maximum(excursion, np.abs(e) / self._position_bound, out=excursion)
+        np.maximum(excursion, np.abs(e_dot) / self._speed_bound, out=excursion)
 
     def _sample_step(self, context, discrete_state):
         values = discrete_state.get_mutable_vector(self._discrete).get_mutable_value()
@@ -175,7 +187,13 @@ class BatchedJointLoop(LeafSystem):
         values = context.get_discrete_state(self._discrete).value().copy()
         self._sample(context, values, int(values[0]))
         return (x[(2 + k) * n:(3 + k) * n].copy(), x[(3 + k) * n:].copy(),
-                peak_sampler.peak(values[1:], n))
+                peak_sampler.peak(values[self._sampler], n))
+
+    def excursion(self, context) -> np.ndarray:
+        """Per run, the largest position or speed error so far as a fraction of
+        its divergence bound (:class:`decoupled.stepping.DivergenceBound`):
+        above 1, the run diverged."""
+        return context.get_discrete_state(self._discrete).value()[self._excursion].copy()
 
     def final_error(self, context) -> np.ndarray:
         """θ − θd per run (rad) in ``context``."""
