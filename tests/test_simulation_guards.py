@@ -182,3 +182,20 @@ def test_atomic_path_leaves_nothing_on_failure(tmp_path):
         assert tmp.suffix == ".json" and tmp.name.startswith(".out.")
         tmp.write_text("whole")
     assert target.read_text() == "whole" and list(tmp_path.iterdir()) == [target]
+
+
+def test_partial_files_are_marked_and_removed_only_when_asked(tmp_path):
+    from decoupled.fileio import PARTIAL, remove_partial_files
+
+    target = tmp_path / "figures" / "fig.png"
+    target.parent.mkdir()
+    with atomic_path(target) as tmp:
+        assert tmp.name.startswith(f".fig{PARTIAL}") and tmp.suffix == ".png"
+        tmp.write_bytes(b"half")
+        remove_partial_files(tmp_path)  # what a terminated writer leaves
+        assert not tmp.exists()
+        tmp.write_bytes(b"whole")
+    assert target.read_bytes() == b"whole"
+    (tmp_path / "keep.png").write_bytes(b"x")
+    remove_partial_files(tmp_path)
+    assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["fig.png", "keep.png"]
