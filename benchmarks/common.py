@@ -139,6 +139,22 @@ def study_cases() -> dict[str, dict[str, dict]]:
         c["2r joint 2"] = dict(controller=at_joint2, plant_inertia=joint2)
         if controller == "mrac":  # designed for the true inertia its ISE is ~0: use Sec. 4's error
             c["2r joint 2"]["design_inertia"] = 0.8 * joint2
+            # Near its design with friction, the ISE is 1000 times below the others' (the
+            # friction is the only error left): a sweep's run that the 5e-4 defaults of
+            # the first study missed by 5e-3 (benchmarks/accuracy_sweep.py).
+            c["2r near design, friction"] = dict(
+                controller=arm("2r").mrac, plant_inertia=0.4014,
+                design_inertia=0.4, profile=BangBangProfile(0.0, math.pi / 2, 0.62),
+                friction=StribeckParameters().scaled(1.2))
+        if controller == "pid":
+            # A slow motion with friction and inertia error: a sweep's run that the 5e-4
+            # defaults of the first study missed by 1e-3 on max torque (accuracy_sweep.py).
+            c["2r slow, friction"] = dict(
+                controller=PID_SPEC.default_parameters(arm("2r").design_inertia,
+                                                       arm("2r").controller),
+                plant_inertia=0.6606, design_inertia=0.4,
+                profile=BangBangProfile(0.0, math.pi / 2, 1.344),
+                friction=StribeckParameters().scaled(1.184))
         cases[controller] = c
     return cases
 

@@ -2,7 +2,9 @@
 
 ``benchmarks/convergence.py`` runs every controller's loops (the paper's rows
 on both arms, with and without friction, other parameters, the 2R arm's
-second actuator) under Drake's error-controlled integrators (explicit
+second actuator, and the sweep runs where earlier defaults missed: MRAC near
+its design with friction, whose ISE is a thousand times smaller, and a slow
+PID motion with friction) under Drake's error-controlled integrators (explicit
 Runge–Kutta at accuracies 1e-4 … 1e-8, implicit radau3 and implicit Euler at
 1e-3 … 1e-6) and measures ISE, Joule and max torque against the independent
 scipy reference (``tests/reference.py``). :data:`DEFAULTS` holds, per
@@ -57,11 +59,11 @@ class Integration:
 DEFAULTS: dict[str, Integration] = {
     "lead": Integration("runge_kutta3", 1e-5),
     "lqr": Integration("runge_kutta5", 3e-6),
-    "mrac": Integration("runge_kutta5", 3e-6),
+    "mrac": Integration("runge_kutta5", 3e-7),
     "twisting": Integration("runge_kutta3", 3e-7),
     # The PID's integral state drives the torque through ki = I ω³ (~1e7 N·m/(rad·s)
-    # on the paper's joints): absolute error control needs 3e-8 on it.
-    "pid": Integration("runge_kutta5", 3e-8),
+    # on the paper's joints): absolute error control needs 1e-8 on it.
+    "pid": Integration("runge_kutta5", 1e-8),
 }
 
 FALLBACK = Integration("runge_kutta3", 1e-6)
