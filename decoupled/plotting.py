@@ -7,6 +7,7 @@ atomically (see :mod:`decoupled.fileio`).
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import warnings
 
@@ -51,6 +52,21 @@ def save(fig, path, dpi: int = 110):
             fig.savefig(tmp, dpi=dpi, **extra)
     finally:
         plt.close(fig)
+
+
+def closes_its_figures_on_error(draw):
+    """Decorates a function that creates figures: if it raises, the figures it
+    created are closed (as :func:`closed_on_error` does for one figure)."""
+    @functools.wraps(draw)
+    def wrapper(*args, **kwargs):
+        before = set(plt.get_fignums())
+        try:
+            return draw(*args, **kwargs)
+        except BaseException:
+            for number in set(plt.get_fignums()) - before:
+                plt.close(number)
+            raise
+    return wrapper
 
 
 @contextlib.contextmanager

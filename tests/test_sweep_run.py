@@ -171,3 +171,16 @@ def test_figures_from_the_command(tmp_path, capsys):
     figures = sorted(p.name for p in (tmp_path / "f" / "figures").iterdir())
     assert figures == ["heatmap_plant_inertia_tf.png", "robustness_plant_inertia.png",
                        "robustness_tf.png"]
+
+
+def test_a_figure_that_fails_is_closed():
+    import matplotlib.pyplot as plt
+    import pyarrow as pa
+
+    from decoupled.sweep import figures
+
+    table = pa.table({"controller": ["lqr", "lqr"], "status": ["ok", "ok"],
+                      "x": [1.0, 2.0]})  # no metric columns: fails after the figure is made
+    with pytest.raises(KeyError, match="ise"):
+        figures.robustness_curves(table, "x", "unused.png")
+    assert plt.get_fignums() == []

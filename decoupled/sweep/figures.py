@@ -25,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from decoupled.plotting import save
+from decoupled.plotting import closes_its_figures_on_error, save
 
 LABELS = {"ise": "ISE ∫e²dt (rad²·s)", "joule": "Joule ∫τ²dt (N²·m²·s)",
           "max_torque": "max |τ| (N·m)", "plant_inertia": "plant inertia I (kg·m²)",
@@ -58,6 +58,7 @@ def _label(name: str) -> str:
     return LABELS.get(name, name)
 
 
+@closes_its_figures_on_error
 def robustness_curves(table, x: str, path, *, group: str | None = None,
                       monte_carlo: bool = False, metrics=METRICS, title: str = ""):
     """Each metric against parameter ``x``, one colour per controller and a
@@ -107,6 +108,7 @@ def _binned(xs, ys, bins: int = 12):
     return tuple(np.array(c) for c in zip(*rows, strict=True))
 
 
+@closes_its_figures_on_error
 def heat_map(table, x: str, y: str, path, *, metrics=("ise", "max_torque"), title: str = ""):
     """log10 of each metric over the grid (x, y), one panel per controller."""
     data = _columns(table)
@@ -143,6 +145,7 @@ def _edges(values):
     return np.concatenate([[2 * v[0] - middle[0]], middle, [2 * v[-1] - middle[-1]]])
 
 
+@closes_its_figures_on_error
 def payload_study(table, path, *, title: str = ""):
     """Per actuator: ISE and max |τ| against the payload mass, one line per
     (model, controller)."""
