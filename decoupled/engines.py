@@ -100,6 +100,31 @@ def _statistics(simulator) -> dict:
             "derivative_evaluations": integrator.get_num_derivative_evaluations()}
 
 
+def _split_errors(state, desired) -> tuple[np.ndarray, np.ndarray]:
+    """(position errors, speed errors) from the stacked [positions; speeds]
+    ([θ; θ̇] of a joint, [φ; φ̇] of an arm's actuators) and their desired values."""
+    n = len(state) // 2
+    return state[:n] - desired[:n], state[n:] - desired[n:]
+
+
+def _diagram_errors(loop, state_port: str):
+    """The tracking errors (positions, speeds) of a loop run as a Diagram, from
+    its ``state_port`` ([θ; θ̇] or [φ; φ̇]) and "desired_state" ports."""
+    def errors(root_context):
+        own = loop.GetMyContextFromRoot(root_context)
+        return _split_errors(loop.GetOutputPort(state_port).Eval(own),
+                             loop.GetOutputPort("desired_state").Eval(own))
+    return errors
+
+
+def _compiled_errors(compiled, state_port: str):
+    """The same errors of a compiled loop."""
+    def errors(root_context):
+        values = compiled.values(root_context, (state_port, "desired_state"))
+        return _split_errors(values[state_port], values["desired_state"])
+    return errors
+
+
 def _diagram_simulator(loop, logged, config: SimulatorConfig):
     """A Simulator of ``loop`` alone in a Diagram, logging its ports ``logged``
     at every step, with ``config`` applied (and caching off for the schemes
@@ -119,16 +144,9 @@ def _run_diagram(loop, *, duration, config, record, max_steps, max_wall_time,
     simulator, loggers = _diagram_simulator(loop, RECORDED if record else (), config)
     context = simulator.get_mutable_context()
     loop_context = loop.GetMyContextFromRoot(context)
-
-    def errors(root_context):
-        own = loop.GetMyContextFromRoot(root_context)
-        x = loop.GetOutputPort("state").Eval(own)
-        xd = loop.GetOutputPort("desired_state").Eval(own)
-        return x[0] - xd[0], x[1] - xd[1]
-
     wall_time = advance(simulator, duration, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what,
-                        check=DivergenceBound(loop.profile, errors))
+                        check=DivergenceBound(loop.profile, _diagram_errors(loop, "state")))
     signals = None
     if record:
         logs = {port: logger.FindLog(context) for port, logger in loggers.items()}
@@ -148,14 +166,9 @@ def _run_compiled(loop, *, duration, config, record, max_steps, max_wall_time,
     ApplySimulatorConfig(config, simulator)
     context = simulator.get_mutable_context()
     compiled.set_initial_state(context)
-
-    def errors(root_context):
-        v = compiled.values(root_context, ("state", "desired_state"))
-        return v["state"][0] - v["desired_state"][0], v["state"][1] - v["desired_state"][1]
-
     wall_time = advance(simulator, duration, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what,
-                        check=DivergenceBound(loop.profile, errors))
+                        check=DivergenceBound(loop.profile, _compiled_errors(compiled, "state")))
     signals = None
     if record:
         times, data = compiled.signals(context)
@@ -200,12 +213,6 @@ class ArmRun:
 _ARM_LOGGED = ("plant_state", "desired_state", "actuation")
 
 
-def _split_errors(state, desired) -> tuple[np.ndarray, np.ndarray]:
-    """(φ − φd, φ̇ − φ̇d) from the stacked [φ; φ̇] and [φd; φ̇d]."""
-    n = len(state) // 2
-    return state[:n] - desired[:n], state[n:] - desired[n:]
-
-
 def run_arm_loop(loop, *, engine: str = "compiled", horizon: float,
                  config: SimulatorConfig, max_steps: int,
                  max_wall_time: float = DEFAULT_MAX_WALL_TIME, what: str) -> ArmRun:
@@ -221,15 +228,10 @@ def _run_arm_diagram(loop, *, horizon, config, max_steps, max_wall_time, what) -
     context = simulator.get_mutable_context()
     loop.set_initial_state(context)
     loop_context = loop.GetMyContextFromRoot(context)
-
-    def errors(root_context):
-        own = loop.GetMyContextFromRoot(root_context)
-        return _split_errors(loop.GetOutputPort("actuator_state").Eval(own),
-                             loop.GetOutputPort("desired_state").Eval(own))
-
     wall_time = advance(simulator, horizon, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what,
-                        check=DivergenceBound(loop.reference.profiles, errors))
+                        check=DivergenceBound(loop.reference.profiles,
+                                              _diagram_errors(loop, "actuator_state")))
     logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
     times, control = loop.torque_samples(context)
     value = lambda name: loop.GetOutputPort(name).Eval(loop_context).copy()  # noqa: E731
@@ -249,14 +251,10 @@ def _run_arm_compiled(loop, *, horizon, config, max_steps, max_wall_time, what) 
     loop_context = loop.CreateDefaultContext()
     loop.set_initial_state(loop_context)
     compiled.set_initial_state(context, loop_context)
-
-    def errors(root_context):
-        v = compiled.values(root_context, ("actuator_state", "desired_state"))
-        return _split_errors(v["actuator_state"], v["desired_state"])
-
     wall_time = advance(simulator, horizon, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what,
-                        check=DivergenceBound(loop.reference.profiles, errors))
+                        check=DivergenceBound(loop.reference.profiles,
+                                              _compiled_errors(compiled, "actuator_state")))
     signals = compiled.signals(context)
     values = compiled.values(context, ("ise", "joule", "tracking_error"))
     desired = np.array([bang_bang_samples(p, signals["time"]) for p in loop.reference.profiles])

@@ -39,6 +39,7 @@ from decoupled.stepping import (  # noqa: F401 (re-exported)
     advance,
     check_budgets,
     check_duration,
+    final_error_limit,
 )
 from decoupled.systems.friction import StribeckParameters
 from decoupled.systems.joint_plant import check_inertia
@@ -200,9 +201,8 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
                    max_steps=max_steps, max_wall_time=max_wall_time,
                    what=f"{name} simulation")
     ise, joule, max_torque, final_error = run.ise, run.joule, run.max_torque, run.final_error
-    span = max(abs(profile.theta_f - profile.theta_0), 1.0)
     if not all(math.isfinite(v) for v in (ise, joule, max_torque, final_error)) \
-            or abs(final_error) > 10.0 * span:
+            or abs(final_error) > final_error_limit(profile.theta_f - profile.theta_0):
         raise SimulationError(
             f"{name} loop diverged: final tracking error {final_error:.3g} rad "
             f"(ISE {ise:.3g} rad²·s, max torque {max_torque:.3g} N·m)")

@@ -130,6 +130,27 @@ def check_budgets(max_steps, max_wall_time) -> tuple[int, float]:
     return int(max_steps), max_wall_time
 
 
+FINAL_DIVERGED = 10.0
+"""A run whose final tracking error exceeds this multiple of its travel (at
+least 1 rad) has diverged (:func:`final_error_limit`)."""
+
+
+def final_error_limit(travel) -> np.ndarray | float:
+    """The final tracking error (rad) beyond which a motion of ``travel`` (rad,
+    elementwise) has diverged: :data:`FINAL_DIVERGED` times it, at least 1 rad."""
+    return FINAL_DIVERGED * np.maximum(np.abs(travel), 1.0)
+
+
+def divergence_limits(travel, t_f) -> tuple[np.ndarray, np.ndarray]:
+    """(position error limit (rad), speed error limit (rad/s)) of bang-bang
+    motions of ``travel`` (rad) in ``t_f`` (s), elementwise: :data:`DIVERGED`
+    times the travel (at least 1 rad) and the peak speed 2·travel/tf (at
+    least 1 rad/s)."""
+    span = np.abs(np.asarray(travel, dtype=float))
+    return (DIVERGED * np.maximum(span, 1.0),
+            DIVERGED * np.maximum(2.0 * span / np.asarray(t_f, dtype=float), 1.0))
+
+
 class DivergenceBound:
     """The bound past which tracking is obviously divergent, derived from the
     reference of each joint (or actuator): a position error of
@@ -142,10 +163,8 @@ class DivergenceBound:
 
     def __init__(self, profiles, errors):
         profiles = list(profiles) if isinstance(profiles, (list, tuple)) else [profiles]
-        spans = np.array([abs(p.theta_f - p.theta_0) for p in profiles])
-        self.position = DIVERGED * np.maximum(spans, 1.0)
-        self.speed = DIVERGED * np.maximum(
-            [2.0 * span / p.t_f for span, p in zip(spans, profiles)], 1.0)
+        self.position, self.speed = divergence_limits(
+            [p.theta_f - p.theta_0 for p in profiles], [p.t_f for p in profiles])
         self._errors = errors
         self._many = len(profiles) > 1
 

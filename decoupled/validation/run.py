@@ -23,7 +23,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from decoupled.engines import run_arm_loop
 from decoupled.errors import InputError, SimulationError
 from decoupled.simulation import default_simulator_config, integrator_description
-from decoupled.stepping import DEFAULT_MAX_WALL_TIME
+from decoupled.stepping import DEFAULT_MAX_WALL_TIME, final_error_limit
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,9 +199,9 @@ def simulate_arm(*, loop, horizon: float | None = None,
     names = tuple(reference.names)
     n = len(names)
     ise, joule, max_torque, final_error = run.ise, run.joule, run.max_torque, run.final_error
-    span = max(float(np.max(np.abs(np.subtract(reference.targets, reference.initial)))), 1.0)
+    limit = np.max(final_error_limit(np.subtract(reference.targets, reference.initial)))
     values = np.concatenate([ise, joule, max_torque, final_error])
-    if not np.all(np.isfinite(values)) or np.max(np.abs(final_error)) > 10.0 * span:
+    if not np.all(np.isfinite(values)) or np.max(np.abs(final_error)) > limit:
         raise SimulationError(
             f"{loop.model.name}: the loop diverged: final tracking errors "
             f"{', '.join(f'{e:.3g}' for e in final_error)} rad")

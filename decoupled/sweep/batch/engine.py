@@ -24,6 +24,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 
 from decoupled import controllers
 from decoupled.errors import InputError
+from decoupled.stepping import final_error_limit
 from decoupled.sweep.batch.loop import BatchedJointLoop
 from decoupled.sweep.batch.plant import BatchedStribeck
 from decoupled.systems.friction import StribeckParameters
@@ -136,12 +137,12 @@ def simulate_batch(runs: Sequence[JointRun], *, steps: int,
         raise AssertionError(f"the batch took {taken} steps, not {steps}")
 
     final_error = loop.final_error(context)
-    span = np.array([max(abs(r.profile.theta_f - r.profile.theta_0), 1.0) for r in runs])
+    limit = final_error_limit([r.profile.theta_f - r.profile.theta_0 for r in runs])
     with np.errstate(invalid="ignore"):
         finite = np.isfinite(ise) & np.isfinite(joule) & np.isfinite(max_torque) \
             & np.isfinite(final_error)
         excursion = loop.excursion(context)
-        diverged = ~finite | (np.abs(np.where(finite, final_error, 0.0)) > 10.0 * span) \
+        diverged = ~finite | (np.abs(np.where(finite, final_error, 0.0)) > limit) \
             | ~(excursion <= 1.0)
     for array in (ise, joule, max_torque, final_error):
         array[~finite] = np.nan

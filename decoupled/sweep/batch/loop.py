@@ -26,7 +26,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from decoupled.controllers.batched import BatchedLaw, as_batch
 from decoupled.errors import InputError
-from decoupled.stepping import DIVERGED
+from decoupled.stepping import divergence_limits
 from decoupled.sweep.batch import metrics as peak_sampler
 from decoupled.sweep.batch.plant import BatchedStribeck
 from decoupled.sweep.batch.reference import SWITCH_TIMES, BangBangBatch
@@ -80,11 +80,9 @@ class BatchedJointLoop(LeafSystem):
         sampler = peak_sampler.initial_samples(n)
         self._sampler = slice(1, 1 + sampler.size)
         self._excursion = slice(1 + sampler.size, 1 + sampler.size + n)
-        # DivergenceBound's limits, as simulate() applies them (between its chunks; here
-        # at every step): position error and speed error over travel and peak speed.
-        span = np.abs(reference.theta_f - reference.theta_0)
-        self._position_bound = DIVERGED * np.maximum(span, 1.0)
-        self._speed_bound = DIVERGED * np.maximum(2.0 * span / reference.t_f, 1.0)
+        # simulate()'s divergence limits (checked between its chunks; here at every step).
+        self._position_bound, self._speed_bound = divergence_limits(
+            reference.theta_f - reference.theta_0, reference.t_f)
         self._discrete = self.DeclareDiscreteState(BasicVector(
             np.concatenate([[0.0], sampler, np.zeros(n)])))
         self.DeclarePerStepDiscreteUpdateEvent(self._sample_step)
