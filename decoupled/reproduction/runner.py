@@ -293,14 +293,10 @@ def run_all(tasks: list[Task], out_dir: Path, *, workers: int, progress=None) ->
             results[key] = (seconds, payload)
             if progress:
                 progress(len(results), len(tasks), by_key[key], seconds)
-    except BaseException:
-        if pool is not None:  # workers terminated mid-write leave temporary files
-            pool.terminate()
-            pool.join()
-            remove_partial_files(out_dir)
-        raise
     finally:
         if pool is not None:
             pool.terminate()
             pool.join()
+            if len(results) < len(tasks):  # stopped: workers terminated mid-write
+                remove_partial_files(out_dir)  # leave their temporary files
     return results
