@@ -4,11 +4,11 @@ the double-integrator model, with a computed-torque baseline."""
 
 from decoupled.validation.arm_loop import ArmLoop, build_arm_loop, build_decoupled_loop
 from decoupled.validation.compare import (
-                                          ArmValidation,
-                                          ComputedTorqueResult,
-                                          Validation,
-                                          ValidationOptions,
-                                          validate,
+    ArmValidation,
+    ComputedTorqueResult,
+    Validation,
+    ValidationOptions,
+    validate,
 )
 from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gains
 from decoupled.validation.design import ArmDesign, carry_over, design_controllers

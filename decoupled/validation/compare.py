@@ -427,6 +427,19 @@ def _timing_inputs(reference: ArmReference):
     return rows
 
 
+def _simulate_or_record(loop, reference: ArmReference, horizon, config,
+                        options: ValidationOptions, *, raise_failure: bool = False):
+    """The arm loop's run, or (unless ``raise_failure``) a failed ArmResult
+    that records why it failed."""
+    try:
+        return simulate_arm(loop=loop, horizon=horizon, config=config,
+                            max_steps=options.max_steps, max_wall_time=options.max_wall_time)
+    except SimulationError as e:
+        if raise_failure:
+            raise
+        return ArmResult.failed(loop.model.name, reference.names, str(e), loop.description())
+
+
 def _computed_torque(original, gains, reference: ArmReference, inertias, friction,
                      horizon, options: ValidationOptions, config) -> tuple:
     """The baseline's run, gains and (with ``timing``) the cost of one
@@ -438,12 +451,7 @@ def _computed_torque(original, gains, reference: ArmReference, inertias, frictio
                               kp=kp, kd=kd, friction=friction,
                               torque_scales=reference.torque_scales(inertias),
                               enforce_effort_limits=options.enforce_effort_limits)
-    try:
-        run = simulate_arm(loop=loop, horizon=horizon, config=config,
-                           max_steps=options.max_steps,
-                           max_wall_time=options.max_wall_time)
-    except SimulationError as e:
-        run = ArmResult.failed(loop.model.name, reference.names, str(e), loop.description())
+    run = _simulate_or_record(loop, reference, horizon, config, options)
     if not options.timing:
         return run, kp, kd, None
 
@@ -481,16 +489,10 @@ def _run_arm(model, role: str, options: ValidationOptions, *, gains, friction, c
                    f"{model.name}: the closed loop")
     loop = build_arm_loop(model, design, reference, friction=friction,
                           enforce_effort_limits=options.enforce_effort_limits)
-    try:
-        run = simulate_arm(loop=loop, horizon=horizon, config=config,
-                           max_steps=options.max_steps,
-                           max_wall_time=options.max_wall_time)
-    except SimulationError as e:
-        if raise_failure:
-            raise
-        # The original arm is what the redesign is compared with: if its loop
-        # fails (e.g. saturated), that is a finding, recorded rather than raised.
-        run = ArmResult.failed(model.name, reference.names, str(e), loop.description())
+    # The original arm is what the redesign is compared with: if its loop fails
+    # (e.g. saturated), that is a finding, recorded rather than raised.
+    run = _simulate_or_record(loop, reference, horizon, config, options,
+                              raise_failure=raise_failure)
     prediction = _predict(design, reference, friction, horizon, config, options.record)
     # The plant is in the loop now; evaluated on a context of its own it gives
     # the same torques as a freshly loaded copy (tested).
