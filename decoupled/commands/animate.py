@@ -16,7 +16,12 @@ import argparse
 import math
 import time
 
-from decoupled.commands.options import add_controller_argument, add_robot_argument
+from decoupled.commands.options import (
+    add_arm_motion_arguments,
+    add_controller_argument,
+    add_robot_argument,
+    final_positions,
+)
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -42,15 +47,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "(default: 2r; --robot kr16 uses kr16's)")
     parser.add_argument("--allow-coupled", action="store_true",
                         help="animate URDF even if it is not dynamically decoupled")
-    parser.add_argument("--theta-f", type=float, nargs="+", metavar="RAD",
-                        help="final actuator positions φf (rad), one for all or one per "
-                        "actuator (default π/2)")
-    parser.add_argument("--targets", type=float, nargs="+", metavar="DEG",
-                        help="φf in degrees (alias of --theta-f)")
-    parser.add_argument("--tf", "--duration", dest="tf", type=float, default=1.0,
-                        metavar="S", help="duration of the bang-bang motion, s (default 1)")
-    parser.add_argument("--horizon", type=float, metavar="S",
-                        help="simulated time (s, default tf)")
+    add_arm_motion_arguments(parser, horizon_help="simulated time (s, default tf)")
     parser.add_argument("--fps", type=float, default=30.0, metavar="N",
                         help="frames per second of the animation (default 30)")
     parser.add_argument("--out", required=True, metavar="FILE.html",
@@ -96,14 +93,11 @@ def run(args) -> int:
     from decoupled.visualization.animation import Motion, write_animation
 
     check_output_path(args.out, (".html",))  # before the runs
-    from decoupled.errors import InputError
     from decoupled.scenarios import arm
 
     arms, gains = _arms(args)
     gains = arm(gains).name
-    if args.targets is not None and args.theta_f is not None:
-        raise InputError("give --theta-f (rad) or --targets (deg), not both")
-    targets = args.theta_f if args.targets is None else [math.radians(t) for t in args.targets]
+    targets = final_positions(args)
     from decoupled.visualization.scene import ArmScene
 
     for _, model, _ in arms:

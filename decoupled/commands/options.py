@@ -5,6 +5,7 @@ robots (:data:`decoupled.scenarios.ROBOTS`) and every controller's flags
 from __future__ import annotations
 
 import argparse
+import math
 
 from decoupled import controllers
 from decoupled.errors import InputError
@@ -73,3 +74,24 @@ def add_budget_arguments(group, *, max_steps: int) -> None:
     group.add_argument("--max-wall-time", type=float, default=DEFAULT_MAX_WALL_TIME,
                        metavar="S", help="wall time a run may take before it is given up, s "
                        f"(default {DEFAULT_MAX_WALL_TIME:g}; inf for none)")
+
+
+def add_arm_motion_arguments(group, *, horizon_help: str) -> None:
+    """--theta-f (rad, one for all or one per actuator), its alias --targets
+    (deg), --tf (alias --duration) and --horizon: an arm's reference motion in
+    its actuator coordinates (read back with :func:`final_positions`)."""
+    group.add_argument("--theta-f", type=float, nargs="+", metavar="RAD",
+                       help="final actuator positions φf (rad), one for all or one per "
+                       "actuator (default π/2)")
+    group.add_argument("--targets", type=float, nargs="+", metavar="DEG",
+                       help="φf in degrees (alias of --theta-f)")
+    group.add_argument("--tf", "--duration", dest="tf", type=float, default=1.0,
+                       metavar="S", help="duration of the bang-bang motion, s (default 1)")
+    group.add_argument("--horizon", type=float, metavar="S", help=horizon_help)
+
+
+def final_positions(args):
+    """φf in rad from --theta-f or --targets (deg), or None; InputError for both."""
+    if args.targets is not None and args.theta_f is not None:
+        raise InputError("give --theta-f (rad) or --targets (deg), not both")
+    return args.theta_f if args.targets is None else [math.radians(t) for t in args.targets]

@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 
 from decoupled.commands.options import (
+    add_arm_motion_arguments,
     add_budget_arguments,
     add_controller_argument,
     add_controller_flags,
     add_robot_argument,
     controller_flag_values,
+    final_positions,
 )
 from decoupled.validation.compare import DEFAULT_TOLERANCE
 from decoupled.validation.run import DEFAULT_MAX_STEPS
@@ -58,14 +59,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     motion = parser.add_argument_group("reference (in each arm's actuator coordinates)")
     motion.add_argument("--theta-0", type=float, nargs="+", metavar="RAD",
                         help="initial actuator positions φ0, rad (default 0)")
-    motion.add_argument("--theta-f", type=float, nargs="+", metavar="RAD",
-                        help="final actuator positions φf, rad (default π/2)")
-    motion.add_argument("--targets", type=float, nargs="+", metavar="DEG",
-                        help="φf in degrees (alias of --theta-f)")
-    motion.add_argument("--tf", "--duration", dest="tf", type=float, default=1.0,
-                        metavar="S", help="duration of the bang-bang motion, s (default 1)")
-    motion.add_argument("--horizon", type=float, metavar="S",
-                        help="simulated time over which metrics are taken, s (default tf)")
+    add_arm_motion_arguments(
+        motion, horizon_help="simulated time over which metrics are taken, s (default tf)")
     joint = parser.add_argument_group("actuators")
     joint.add_argument("--friction-scale", type=float, nargs="+", default=[0.0], metavar="X",
                        help="Stribeck friction at each actuator, X times the paper's 2R "
@@ -104,12 +99,9 @@ def _one_or_list(values):
 
 def options_from(args):
     """The :class:`~decoupled.validation.compare.ValidationOptions` of the arguments."""
-    from decoupled.errors import InputError
     from decoupled.validation.compare import ValidationOptions
 
-    if args.targets is not None and args.theta_f is not None:
-        raise InputError("give --theta-f (rad) or --targets (deg), not both")
-    theta_f = args.theta_f if args.targets is None else [math.radians(t) for t in args.targets]
+    theta_f = final_positions(args)
     return ValidationOptions(
         controller=args.controller, gains=args.gains, flags=controller_flag_values(args),
         theta_0=_one_or_list(args.theta_0), theta_f=_one_or_list(theta_f), tf=args.tf,
