@@ -230,3 +230,24 @@ def test_clipped_peaks_are_found_per_excursion():
     t = np.arange(8.0)
     values = np.array([0.0, 5.0, 9.0, 1.0, 0.0, -7.0, -3.0, 0.5])
     assert _clipped_peaks(t, values, 2.5) == [(2.0, 9.0), (5.0, -7.0)]
+
+
+@pytest.mark.parametrize("model, coupled", [("kr16_original", True),
+                                            ("kr16_decoupled", False)])
+def test_the_overviews_figure_accuracy_draws_the_tight_runs_curves(model, coupled):
+    """The overview integrates at a figure's accuracy (RK3 at 1e-4); its
+    tracking errors stay within 1e-3 of their range of a run 100× tighter."""
+    from decoupled.integration import Integration
+    from decoupled.reproduction.arm_figures import OVERVIEW_CONTROLLER, overview_trace
+    from decoupled.validation import build_decoupled_loop, simulate_arm
+
+    def loop():
+        return build_decoupled_loop(model, OVERVIEW_CONTROLLER, gains="3r",
+                                    allow_coupled=coupled)
+
+    drawn = overview_trace(loop())
+    tight = simulate_arm(loop=loop(), config=Integration("runge_kutta3", 1e-6).config()).trace
+    error = drawn.phi - drawn.phi_desired
+    tight_error = np.array([np.interp(drawn.time, tight.time, row)
+                            for row in tight.phi - tight.phi_desired])
+    assert np.abs(error - tight_error).max() < 1e-3 * np.abs(tight_error).max()

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from decoupled.integration import default_config, default_integration
+from decoupled.integration import Integration
 from decoupled.reproduction.figures import caption, figure_name
 
 #: Configurations drawn (deg): enough of every joint turned to show the arm in 3-D.
@@ -93,26 +93,39 @@ def draw_arm_figure(number: int, folder) -> str:
 
 OVERVIEW_CONTROLLER = "lead"
 
+#: The overview's integrator: a figure's accuracy. RK3 at 1e-4 takes half the
+#: steps of the lead compensator's default (1e-5) and draws the same curves:
+#: they differ from a run at 1e-8 by about 1e-4 of their range, far below a
+#: line's width (tests/test_reproduction.py holds them to 1e-3 of it).
+OVERVIEW_INTEGRATION = Integration("runge_kutta3", 1e-4)
+
 
 def overview_caption() -> str:
-    integration = default_integration(OVERVIEW_CONTROLLER)
+    integration = OVERVIEW_INTEGRATION
     return ("The project in one picture: the KUKA KR 16 as built (left) and redesigned for "
             "control (middle: counterweights in blue, motor 3 on joint 2's axis), and the "
             "tracking errors of the same per-joint lead compensator (the paper's φm = 70° "
             "design, redesigned for each actuator's inertia) on each, closed around the full "
             "multibody dynamics (right; the loops of `decoupled validate --robot kr16 "
-            f"--controller lead`, integrated with the lead compensator's own default, "
-            f"{integration.scheme} at accuracy {integration.accuracy:g}, where validate's "
-            "tighter default draws the same curves). On the redesign the three actuators' "
+            f"--controller lead`, integrated with {integration.scheme} at accuracy "
+            f"{integration.accuracy:g}, a figure's accuracy: validate's tighter default "
+            "draws the same curves). On the redesign the three actuators' "
             "errors coincide: each is the same double-integrator loop. On the original, gravity "
             "and coupling make joints 2 and 3 lag and sag (no integral action holds them).")
+
+
+def overview_trace(loop):
+    """The overview's run of an arm loop (:data:`OVERVIEW_INTEGRATION`)."""
+    from decoupled.validation import simulate_arm
+
+    return simulate_arm(loop=loop, config=OVERVIEW_INTEGRATION.config()).trace
 
 
 def draw_overview(folder, controller: str = OVERVIEW_CONTROLLER) -> str:
     """The README's first picture: original and redesigned KR 16 and their
     per-actuator tracking errors under the same controller."""
     from decoupled.plotting import plt, save, set_title
-    from decoupled.validation import build_decoupled_loop, simulate_arm
+    from decoupled.validation import build_decoupled_loop
     from decoupled.visualization.drawing import draw_arm, legend_handles, set_equal_limits
 
     panels = [_panel("kr16_original", POSE_KR16, "original (Table I)"),
@@ -121,9 +134,7 @@ def draw_overview(folder, controller: str = OVERVIEW_CONTROLLER) -> str:
     for label, model, coupled in (("original", "kr16_original", True),
                                   ("redesigned", "kr16_decoupled", False)):
         loop = build_decoupled_loop(model, controller, gains="3r", allow_coupled=coupled)
-        # The controller's own default integrator: a figure needs no more (the
-        # curves of validate's RK3 at 1e-6 are the same to a few 1e-7), at half the steps.
-        traces[label] = simulate_arm(loop=loop, config=default_config(controller)).trace
+        traces[label] = overview_trace(loop)
     fig = plt.figure(figsize=(14, 5.0))
     grid = fig.add_gridspec(1, 3, width_ratios=(1, 1, 1.3))
     points = []
