@@ -142,6 +142,11 @@ class Peer:
 RTOLS = tuple(10.0 ** (-k / 2) for k in range(2, 21))
 
 
+def _errors(out: dict, converged) -> dict:
+    return {m: (out[m] - getattr(converged, m)) / abs(getattr(converged, m))
+            for m in ("ise", "joule", "max_torque")}
+
+
 def loosest_tolerance(peer: Peer, method: str, converged, limit: float = 1e-3):
     """The loosest rtol of :data:`RTOLS` at which ISE, Joule and max torque are
     within ``limit`` (relative) of ``converged``, and those errors."""
@@ -150,8 +155,39 @@ def loosest_tolerance(peer: Peer, method: str, converged, limit: float = 1e-3):
             out = peer.solve(method, rtol)
         except (RuntimeError, ValueError, OverflowError):
             continue
-        errors = {m: (out[m] - getattr(converged, m)) / abs(getattr(converged, m))
-                  for m in ("ise", "joule", "max_torque")}
+        errors = _errors(out, converged)
         if all(abs(e) <= limit for e in errors.values()):
             return rtol, errors, out
     raise RuntimeError(f"{method}: no tolerance down to {RTOLS[-1]:g} is within {limit:g}")
+
+
+def tolerance_scan(peer: Peer, method: str, converged) -> list[dict]:
+    """Every rtol of :data:`RTOLS`: its largest relative error and evaluations
+    (or why it failed)."""
+    scan = []
+    for rtol in RTOLS:
+        try:
+            out = peer.solve(method, rtol)
+        except (RuntimeError, ValueError, OverflowError) as e:
+            scan.append({"rtol": rtol, "failed": str(e)})
+            continue
+        errors = _errors(out, converged)
+        scan.append({"rtol": rtol, "errors": errors, "nfev": out["nfev"],
+                     "largest_error": max(abs(v) for v in errors.values())})
+    return scan
+
+
+def reliable_tolerance(scan: list[dict], limit: float = 1e-3):
+    """The loosest rtol of ``scan`` from which every tighter one is within
+    ``limit`` too — what a user can pick without knowing the answer — or None.
+
+    On the nonsmooth loops the error of a solver need not fall with its
+    tolerance (the scans in speed.json: LSODA on the twisting loop can be
+    within 1e-3 at one rtol and percents off at the next tighter one), so the
+    loosest passing rtol can be a lucky one."""
+    chosen = None
+    for entry in reversed(scan):   # tightest first
+        if "failed" in entry or entry["largest_error"] > limit:
+            break
+        chosen = entry
+    return chosen

@@ -52,6 +52,9 @@ from scipy.integrate import solve_ivp
 from decoupled.fileio import write_text
 from decoupled.simulation import simulate
 
+LIMIT = 1e-3
+"""The relative error of ISE, Joule and max torque at which loops are compared."""
+
 
 class PlainPeer(scipy_peer.Peer):
     """What one writes first: numpy right-hand side, one solve over [0, tf]."""
@@ -82,28 +85,59 @@ class PlainPeer(scipy_peer.Peer):
                 "nfev": sol.nfev}
 
 
+def _fastest(peers: dict, names) -> str | None:
+    timed = [n for n in names if "wall_s" in peers.get(n, {})]
+    return min(timed, key=lambda n: peers[n]["wall_s"]) if timed else None
+
+
 def loop_rows(repeats: int) -> list[dict]:
     rows = []
     for label, kwargs in common.paper_rows().items():
         case = common.reference_case(kwargs)
         converged = common.reference.simulate_reference(case)
         peers, functions = {}, {"simulate": lambda kwargs=kwargs: simulate(**kwargs)}
+        scans = {}
         for style, cls in (("tuned", scipy_peer.Peer), ("plain", PlainPeer)):
             peer = cls(case)
             for method in scipy_peer.METHODS:
                 name = f"{style} {method}"
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)
-                    try:
-                        rtol, errors, out = scipy_peer.loosest_tolerance(peer, method, converged)
-                    except RuntimeError as e:
-                        peers[name] = {"failed": str(e)}
-                        continue
-                peers[name] = {"rtol": rtol, "errors": errors, "nfev": out["nfev"]}
+                    warnings.simplefilter("ignore", UserWarning)   # LSODA's own notes
+                    if style == "tuned":
+                        scans[method] = scipy_peer.tolerance_scan(peer, method, converged)
+                        passing = [e for e in scans[method] if "errors" in e
+                                   and e["largest_error"] <= LIMIT]
+                        reliable = scipy_peer.reliable_tolerance(scans[method], LIMIT)
+                        if reliable is not None:
+                            peers[f"{name} reliable"] = {
+                                "rtol": reliable["rtol"], "errors": reliable["errors"],
+                                "nfev": reliable["nfev"]}
+                            if not passing or reliable["rtol"] != passing[0]["rtol"]:
+                                functions[f"{name} reliable"] = (
+                                    lambda peer=peer, method=method, rtol=reliable["rtol"]:
+                                    peer.solve(method, rtol))
+                        else:
+                            peers[f"{name} reliable"] = {"failed": "no reliable rtol"}
+                        if not passing:
+                            peers[name] = {"failed": f"no rtol within {LIMIT:g}"}
+                            continue
+                        rtol, errors, nfev = (passing[0]["rtol"], passing[0]["errors"],
+                                              passing[0]["nfev"])
+                    else:
+                        try:
+                            rtol, errors, out = scipy_peer.loosest_tolerance(
+                                peer, method, converged, LIMIT)
+                        except RuntimeError as e:
+                            peers[name] = {"failed": str(e)}
+                            continue
+                        nfev = out["nfev"]
+                peers[name] = {"rtol": rtol, "errors": errors, "nfev": nfev}
                 functions[name] = (lambda peer=peer, method=method, rtol=rtol:
                                    peer.solve(method, rtol))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
+            warnings.simplefilter("ignore", UserWarning)
             timed = common.interleaved_medians(functions, repeats)
         result = timed["simulate"][2]
         row = {"row": label,
@@ -113,16 +147,24 @@ def loop_rows(repeats: int) -> list[dict]:
                             "derivative_evaluations": result.derivative_evaluations,
                             "integrator": result.parameters["integrator"],
                             "errors": common.relative_errors(result, converged)},
-               "peers": peers}
+               "peers": peers, "tuned_scans": scans}
         for name, (wall, cpu, _) in timed.items():
             if name != "simulate":
                 peers[name].update(wall_s=wall, cpu_s=cpu)
-        for style in ("tuned", "plain"):
-            done = {k: v for k, v in peers.items() if k.startswith(style) and "wall_s" in v}
-            best = min(done, key=lambda k: done[k]["wall_s"])
-            row[f"fastest_{style}"] = best
-            row[f"ratio_{style}"] = row["simulate"]["wall_s"] / done[best]["wall_s"]
-            row[f"ratio_{style}_cpu"] = row["simulate"]["cpu_s"] / done[best]["cpu_s"]
+        for method in scipy_peer.METHODS:   # the same rtol: the same timing
+            loosest, reliable = peers.get(f"tuned {method}", {}), peers[f"tuned {method} reliable"]
+            if "wall_s" not in reliable and reliable.get("rtol") == loosest.get("rtol"):
+                reliable.update(wall_s=loosest["wall_s"], cpu_s=loosest["cpu_s"])
+        groups = {"tuned": [f"tuned {m}" for m in scipy_peer.METHODS],
+                  "reliable": [f"tuned {m} reliable" for m in scipy_peer.METHODS],
+                  "explicit": [f"tuned {m}" for m in scipy_peer.METHODS if m != "LSODA"],
+                  "plain": [f"plain {m}" for m in scipy_peer.METHODS]}
+        for group, names in groups.items():
+            best = _fastest(peers, names)
+            row[f"fastest_{group}"] = best
+            if best is not None:
+                row[f"ratio_{group}"] = row["simulate"]["wall_s"] / peers[best]["wall_s"]
+                row[f"ratio_{group}_cpu"] = row["simulate"]["cpu_s"] / peers[best]["cpu_s"]
         rows.append(row)
         print(f"  {label}: simulate {1e3 * row['simulate']['wall_s']:.1f} ms, "
               f"{row['fastest_tuned']} "
@@ -205,25 +247,54 @@ def markdown(data: dict) -> str:
              f"the end (1, 5, 15 min), Python {c['python']}, drake {c['drake']}, scipy "
              f"{c['scipy']}. Medians of {data['repeats']} interleaved runs.", "",
              "## One joint loop: `simulate()` against scipy's `solve_ivp`", "",
-             "Each peer at the loosest rtol keeping ISE, Joule and max torque within 1e-3 of "
-             "converged. tuned: float RHS, the two halves solved apart, atol scaled per "
-             "state (from a pilot solve made once, outside the timing); plain: numpy RHS, one "
-             "solve across the switch, atol 1e-9. `simulate()` with its defaults, building the "
-             "Diagram and compiling it in every call.", "",
+             "`simulate()` with its defaults, building the Diagram and compiling it in every "
+             "call. Peers (`solve_ivp`, Python right-hand side): tuned — float RHS, the two "
+             "halves solved apart, atol scaled per state from a pilot solve made once, outside "
+             "the timing; plain — numpy RHS, one solve across the switch, atol 1e-9. "
+             "*loosest*: each method at the loosest rtol whose ISE, Joule and max torque are "
+             f"within {LIMIT:g} of converged (the issue's rule: picked knowing the answer); "
+             "*reliable*: the loosest rtol from which every tighter one of the scan is within "
+             f"{LIMIT:g} too (what a user can pick without knowing it); *explicit*: RK45 and "
+             "DOP853 only (at their loosest), the class of Drake's error-controlled "
+             "integrators.", "",
              "| loop | `simulate()` | steps | its largest error "
-             "| fastest tuned scipy | ratio (wall / CPU) "
-             "| fastest plain scipy | ratio (wall / CPU) |", "|---|---|---|---|---|---|---|---|"]
+             "| fastest tuned, loosest | ratio | fastest tuned, reliable | ratio "
+             "| fastest tuned explicit | ratio | fastest plain | ratio |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def peer(r, group):
+        name = r.get(f"fastest_{group}")
+        if name is None:
+            return "none within the limit | –"
+        p = r["peers"][name]
+        return (f"{name.split()[1]} {_ms(p['wall_s'])} (rtol {p['rtol']:.0e}, {p['nfev']} ev.) "
+                f"| {r[f'ratio_{group}']:.1f}× / {r[f'ratio_{group}_cpu']:.1f}×")
+
     for r in data.get("rows", []):
         s = r["simulate"]
         worst = max(abs(e) for e in s["errors"].values())
-        t, p = r["peers"][r["fastest_tuned"]], r["peers"][r["fastest_plain"]]
         lines.append(
-            f"| {r['row']} | {_ms(s['wall_s'])} | "
-            f"{s['steps']} | {worst:.0e} | {r['fastest_tuned'].split()[1]} {_ms(t['wall_s'])} "
-            f"(rtol {t['rtol']:.0e}) | {r['ratio_tuned']:.1f}× / {r['ratio_tuned_cpu']:.1f}× | "
-            f"{r['fastest_plain'].split()[1]} {_ms(p['wall_s'])} (rtol {p['rtol']:.0e}) | "
-            f"{r['ratio_plain']:.1f}× / {r['ratio_plain_cpu']:.1f}× |")
-    lines += ["", "ratio = `simulate()` time / the fastest peer's (CPU times in speed.json).", ""]
+            f"| {r['row']} | {_ms(s['wall_s'])} | {s['steps']} ({s['derivative_evaluations']} "
+            f"ev.) | {worst:.0e} | " + " | ".join(peer(r, g) for g in
+                                                   ("tuned", "reliable", "explicit", "plain"))
+            + " |")
+    lines += ["", "ratio = `simulate()` time / the peer's, wall / CPU; ev. = derivative "
+              "evaluations.", ""]
+    scanned = [r for r in data.get("rows", []) if "LSODA" in r.get("tuned_scans", {})]
+    if scanned:
+        rtols = [e["rtol"] for e in scanned[0]["tuned_scans"]["LSODA"]
+                 if 1e-8 * 0.99 <= e["rtol"] <= 1e-2 * 1.01]
+        lines += ["### Tuned LSODA's largest error at each rtol", "",
+                  "Its error does not fall steadily with the tolerance on these loops, so the "
+                  "loosest passing rtol is partly luck.", "",
+                  "| loop | " + " | ".join(f"{t:.0e}" for t in rtols) + " |",
+                  "|---|" + "---|" * len(rtols)]
+        for r in scanned:
+            by = {e["rtol"]: e for e in r["tuned_scans"]["LSODA"]}
+            cells = ["failed" if "failed" in by[t] else f"{by[t]['largest_error']:.0e}"
+                     for t in rtols]
+            lines.append(f"| {r['row']} | " + " | ".join(cells) + " |")
+        lines.append("")
     rep = data.get("reproduce")
     lines += [] if rep is None else ["## `decoupled reproduce`", "",
               f"CPU {rep['cpu_s']:.1f} s (user + sys, every process), wall {rep['wall_s']:.1f} s, "
