@@ -152,6 +152,7 @@ class FlatDiagram:
         self._leaves = {}       # id(leaf) -> _Leaf
         self._outputs = {}      # (id(system), output) -> expressions
         self._in_progress = set()
+        self._stacked = {}      # output names -> (their expressions stacked, sizes)
         self._state_leaves = []
         self._alive = []
         state = []
@@ -247,12 +248,17 @@ class FlatDiagram:
     def evaluate_outputs(self, names, env: Mapping) -> dict[str, np.ndarray]:
         """The exported output ports ``names`` evaluated at ``env`` (a value for
         the time, every state variable and any other variable they use)."""
-        ports = [self.output(name) for name in names]
-        flat = Evaluate(np.concatenate(ports), env).reshape(-1)
+        names = tuple(names)
+        stacked = self._stacked.get(names)
+        if stacked is None:  # called between every chunk of a run: looked up once
+            ports = [self.output(name) for name in names]
+            stacked = self._stacked[names] = (np.concatenate(ports), [len(p) for p in ports])
+        expressions, sizes = stacked
+        flat = Evaluate(expressions, env).reshape(-1)
         out, start = {}, 0
-        for name, port in zip(names, ports):
-            out[name] = flat[start:start + len(port)]
-            start += len(port)
+        for name, size in zip(names, sizes):
+            out[name] = flat[start:start + size]
+            start += size
         return out
 
     def _derivatives(self, system: System) -> np.ndarray:
