@@ -17,7 +17,9 @@ import numpy as np
 from common import reference
 from scipy.integrate import solve_ivp
 
-METHODS = ("LSODA", "RK45", "DOP853")
+METHODS = ("LSODA", "RK45", "DOP853", "BDF", "Radau")
+EXPLICIT = ("RK45", "DOP853")
+"""The explicit Runge–Kutta methods: the class of Drake's error-controlled integrators."""
 
 
 class Peer:

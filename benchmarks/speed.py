@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import pathlib
 import resource
@@ -153,11 +154,12 @@ def loop_rows(repeats: int) -> list[dict]:
                 peers[name].update(wall_s=wall, cpu_s=cpu)
         for method in scipy_peer.METHODS:   # the same rtol: the same timing
             loosest, reliable = peers.get(f"tuned {method}", {}), peers[f"tuned {method} reliable"]
-            if "wall_s" not in reliable and reliable.get("rtol") == loosest.get("rtol"):
+            if "wall_s" not in reliable and "wall_s" in loosest \
+                    and reliable.get("rtol") == loosest["rtol"]:
                 reliable.update(wall_s=loosest["wall_s"], cpu_s=loosest["cpu_s"])
         groups = {"tuned": [f"tuned {m}" for m in scipy_peer.METHODS],
                   "reliable": [f"tuned {m} reliable" for m in scipy_peer.METHODS],
-                  "explicit": [f"tuned {m}" for m in scipy_peer.METHODS if m != "LSODA"],
+                  "explicit": [f"tuned {m}" for m in scipy_peer.EXPLICIT],
                   "plain": [f"plain {m}" for m in scipy_peer.METHODS]}
         for group, names in groups.items():
             best = _fastest(peers, names)
@@ -293,6 +295,22 @@ def markdown(data: dict) -> str:
             by = {e["rtol"]: e for e in r["tuned_scans"]["LSODA"]}
             cells = ["failed" if "failed" in by[t] else f"{by[t]['largest_error']:.0e}"
                      for t in rtols]
+            lines.append(f"| {r['row']} | " + " | ".join(cells) + " |")
+        methods = list(scanned[0]["tuned_scans"])
+        lines += ["", f"### Every tuned method over the same {len(rtols)} rtols", "",
+                  f"Settings within {LIMIT:g} / the reliable rtol (– if none) / the largest "
+                  "error.", "",
+                  "| loop | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+        for r in scanned:
+            cells = []
+            for method in methods:
+                scan = [e for e in r["tuned_scans"][method] if e["rtol"] in rtols]
+                good = [e for e in scan if "errors" in e and e["largest_error"] <= LIMIT]
+                worst = max((e.get("largest_error", math.inf) for e in scan), default=math.nan)
+                reliable = scipy_peer.reliable_tolerance(r["tuned_scans"][method], LIMIT)
+                cells.append(f"{len(good)}/{len(scan)}, "
+                             + ("–" if reliable is None else f"{reliable['rtol']:.0e}")
+                             + (", failed" if math.isinf(worst) else f", {worst:.0e}"))
             lines.append(f"| {r['row']} | " + " | ".join(cells) + " |")
         lines.append("")
     rep = data.get("reproduce")
