@@ -251,3 +251,16 @@ def test_the_overviews_figure_accuracy_draws_the_tight_runs_curves(model, couple
     tight_error = np.array([np.interp(drawn.time, tight.time, row)
                             for row in tight.phi - tight.phi_desired])
     assert np.abs(error - tight_error).max() < 1e-3 * np.abs(tight_error).max()
+
+
+def test_the_readmes_summary_is_a_fresh_runs(reproduced):
+    """README's rows-within-tolerance, largest differences and Tables IV/V are
+    this run's (``python experiments/readme_tables.py`` rewrites them)."""
+    from decoupled.reproduction.report import summary_markdown
+
+    _, out = reproduced
+    readme = (ROOT / "README.md").read_text()
+    begin, end = "<!-- reproduce-summary: begin -->\n", "\n<!-- reproduce-summary: end -->"
+    block = readme[readme.index(begin) + len(begin):readme.index(end)]
+    assert block == summary_markdown(json.loads((out / "tables.json").read_text())), \
+        "README's reproduction summary is stale: run python experiments/readme_tables.py"

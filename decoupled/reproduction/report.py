@@ -124,6 +124,48 @@ TABLE_TITLES = {
 }
 
 
+#: The README's short titles of the tables (its summary of a reproduction).
+SUMMARY_TITLES = {
+    "table2_lead_2r": "Table II — lead, 2R",
+    "table3_lead_3r": "Table III — lead, 3R",
+    "section3_lqr_3r": "Sec. 3.3 — LQR, 3R",
+    "table4_uncertainty": "Table IV — MRAC / LQR, inertia error",
+    "table5_friction": "Table V — + friction",
+}
+
+
+def summary_markdown(document: dict) -> str:
+    """The README's account of a reproduction, from its tables.json ``document``:
+    rows within tolerance, the largest |Δ| per table, Tables IV and V in full.
+    (``experiments/readme_tables.py`` writes it into README.md; a test keeps
+    the two equal.)"""
+    total = compared_rows(document)
+    failing = outside_tolerance(document)
+    lines = [f"{total - len(failing)} of the {total} rows are within tolerance "
+             f"({tolerance_text()}). The largest differences per table:", "",
+             "| table | rows within tolerance | max \\|Δ\\| ISE (paper conv.) "
+             "| max \\|Δ\\| Joule | max \\|Δ\\| MT |", "|---|---|---|---|---|"]
+    for key, title in SUMMARY_TITLES.items():
+        rows = document[key]["rows"]
+        within = sum(r["within_tolerance"] for r in rows)
+        worst = [max(abs(r["relative_difference"][m]) for r in rows) for m in METRICS]
+        count = f" ({len(rows)} rows)" if len(rows) > 1 else ""
+        lines.append(f"| {title}{count} | {within}/{len(rows)} | "
+                     + " | ".join(f"{100 * w:.2f} %" for w in worst) + " |")
+    lines += ["", "Tables IV and V in full (ISE in the paper's convention, Joule in N²·m²·s, "
+              "MT in N·m):", "",
+              "| arm | controller | ISE paper | ours | Δ | Joule paper | ours | Δ "
+              "| MT paper | ours | Δ |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for key, suffix in (("table4_uncertainty", ""), ("table5_friction", " + friction")):
+        for r in document[key]["rows"]:
+            cells = [r["robot"], r["controller"] + suffix]
+            for m in METRICS:
+                ours = r["ise_paper"] if m == "ise" else r[m]
+                cells += [_g(r["paper"][m]), _g(ours), percent(r["relative_difference"][m])]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def compared_rows(document: dict) -> int:
     """How many rows of ``document`` are held to a tolerance."""
     return sum(len(document[key]["rows"]) for key in TABLE_TITLES)
