@@ -213,10 +213,108 @@ def test_two_unconnected_root_links(tmp_path):
         load_model(path)
 
 
-def test_negative_mass(tmp_path):
-    path = write(tmp_path, two_link_urdf().replace('<mass value="1"/>', '<mass value="-1"/>', 1))
-    with pytest.raises(ModelError, match="link 'l1' has a non-positive mass"):
+L2_INERTIAL = """<mass value="1"/>
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>"""
+
+
+def with_l2_inertial(text):
+    """The two-link URDF with link l2's <mass> and <inertia> replaced by ``text``."""
+    urdf = two_link_urdf()
+    start = urdf.index('<link name="l2">')
+    return urdf[:start] + urdf[start:].replace(L2_INERTIAL, text, 1)
+
+
+def inertia(ixx=0.1, iyy=0.1, izz=0.1, ixy=0, ixz=0, iyz=0, mass="1"):
+    return (f'<mass value="{mass}"/>\n      <inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" '
+            f'iyy="{iyy}" iyz="{iyz}" izz="{izz}"/>')
+
+
+@pytest.mark.parametrize("inertial, message", [
+    (inertia(ixx=-0.01), r"negative moment of inertia ixx = -0\.01 kg·m²"),
+    (inertia(mass="-1"), r"negative mass -1 kg"),
+    (inertia(ixy=0.2), r"principal moments \(-0\.1, 0\.1, 0\.3\) kg·m²: one is negative, "
+                       r"the products of inertia are too large"),
+    (inertia(ixx=0.5), r"principal moments \(0\.1, 0\.1, 0\.5\) kg·m² violate the triangle "
+                       r"inequality"),
+    (inertia(mass="0"), r"mass 0 kg but a non-zero rotational inertia"),
+    ('<inertia ixx="0.1" iyy="0.1" izz="0.1"/>', r"no <mass> \(0 kg\) but a non-zero "
+                                                 r"rotational inertia"),
+])
+def test_non_physical_inertia_names_the_link_and_the_problem(tmp_path, inertial, message):
+    path = write(tmp_path, with_l2_inertial(inertial))
+    with pytest.raises(ModelError, match=r"model\.urdf: line \d+: link 'l2' has a "
+                                         r"non-physical inertia: " + message) as error:
         load_model(path)
+    text = str(error.value)
+    assert "\n" not in text
+    assert "CouldBePhysicallyValid" not in text and "MakeFrom" not in text
+    assert "mass > 0" not in text
+
+
+def test_non_physical_inertia_names_the_line_of_its_inertial(tmp_path):
+    text = with_l2_inertial(inertia(ixx=-0.01))
+    link_line = text[:text.index('<link name="l2">')].count("\n") + 1
+    line = link_line + 1  # <inertial> follows <link name="l2">
+    assert text.splitlines()[line - 1].strip() == "<inertial>"
+    with pytest.raises(ModelError, match=rf"model\.urdf: line {line}: link 'l2'"):
+        load_model(write(tmp_path, text))
+
+
+@pytest.mark.parametrize("inertial, message", [
+    (inertia(ixx="nan"), r'<inertia ixx="nan"> is not a finite number \(kg·m²\)'),
+    (inertia(mass="inf"), r'<mass value="inf"> is not a finite number \(kg\)'),
+    (inertia(iyz="abc"), r'<inertia iyz="abc"> is not a number \(kg·m²\)'),
+])
+def test_inertial_numbers_must_be_finite(tmp_path, inertial, message):
+    with pytest.raises(ModelError, match=r"line \d+: link 'l2': " + message):
+        load_model(write(tmp_path, with_l2_inertial(inertial)))
+
+
+@pytest.mark.parametrize("inertial", [
+    inertia(ixx=0.2),  # on the triangle inequality's boundary: a flat plate
+    inertia(ixx=0, iyy=0, izz=0),  # a point mass
+    inertia(ixx=0, iyy=0, izz=0, mass="0"),  # a massless link
+    '<mass value="1"/>',  # no <inertia>: zero
+    inertia(ixx=0.1, iyy=0.1, izz=0.1, ixy=0.05),  # products within the moments
+])
+def test_physical_limit_cases_load(tmp_path, inertial):
+    load_model(write(tmp_path, with_l2_inertial(inertial)))
+
+
+def test_inertia_check_agrees_with_drake_off_its_round_off_band():
+    """The loader's verdict is Drake's ``CouldBePhysicallyValid`` for random
+    valid, boundary and invalid inertias, except within a few ulps of the
+    boundary, where the loader only accepts (Drake then refuses, and
+    _explain_drake_error words it)."""
+    from pydrake.multibody.tree import RotationalInertia
+
+    from decoupled.models.loading import _inertia_problem
+
+    rng = np.random.default_rng(1)
+    for k in range(2000):
+        a = rng.uniform(0, 1, 3) * 10.0 ** rng.uniform(-6, 3)
+        moments = np.array([a[1] + a[2], a[0] + a[2], a[0] + a[1]])
+        shift = rng.choice([-1, 0, 1]) * 10.0 ** rng.uniform(-9, -2) * moments.max()
+        if k % 2:
+            moments[0] = moments[1] + moments[2] + shift  # about the triangle inequality
+        else:
+            moments[0] = shift  # about a zero principal moment
+        R, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        matrix = R @ np.diag(moments) @ R.T
+        drake = RotationalInertia(matrix[0, 0], matrix[1, 1], matrix[2, 2], matrix[0, 1],
+                                  matrix[0, 2], matrix[1, 2]).CouldBePhysicallyValid()
+        assert (_inertia_problem(matrix) is None) == drake, (moments, shift)
+
+
+def test_inertia_that_only_drake_refuses_is_worded_too(tmp_path):
+    # 1e-14 past the triangle inequality: inside this loader's round-off
+    # allowance, outside Drake's.
+    path = write(tmp_path, with_l2_inertial(inertia(ixx=1, iyy=1, izz="2.00000000000001")))
+    with pytest.raises(ModelError, match=r"line \d+: link 'l2' has a non-physical inertia: "
+                                         r"principal moments \(1, 1, 2\.00000000000001\) "
+                                         r"kg·m² violate the triangle inequality") as error:
+        load_model(path)
+    assert "CouldBePhysicallyValid" not in str(error.value)
 
 
 def test_actuation_and_coordinate_matrices_follow_the_plant():

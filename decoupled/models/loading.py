@@ -4,7 +4,9 @@ Drake's URDF parser only warns about many problems and carries on; a
 physically impossible inertia, for one, is replaced by a different valid one,
 so the plant would simulate another robot. Here Drake's warnings are errors
 (``Parser.SetStrictParsing``), and every failure becomes a :class:`ModelError`
-that names the file and the problem.
+that names the file and the problem. What Drake would only assert on, or word
+in its own terms (limits, names, non-physical inertias), is checked here
+first.
 """
 
 from __future__ import annotations
@@ -204,6 +206,7 @@ def _read_xml(path: Path) -> ET.Element:
                          "not <robot>")
     _check_names(root, path)
     _check_limits(root, path)
+    _check_inertials(root, path, text)
     return root
 
 
@@ -252,6 +255,126 @@ def _check_limits(root: ET.Element, path: Path) -> None:
                                  "negative")
 
 
+INERTIA_ATTRIBUTES = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+_INERTIA_PRECISION = 32 * np.finfo(float).eps
+"""Round-off allowance (times max(1, trace / 2) kg·m²) on a negative principal
+moment or the triangle inequality. Drake's ``CouldBePhysicallyValid`` allows
+16 ε; eigenvalues computed by LAPACK and by Eigen differ in the last bits, so
+twice that keeps this check from refusing an inertia Drake accepts. What
+falls between the two is still refused, by Drake, and worded by
+:func:`_explain_drake_error`."""
+
+
+def _check_inertials(root: ET.Element, path: Path, text: bytes) -> None:
+    """ModelError, naming the link and what is wrong, for every ``<inertial>``
+    that no rigid body has: a mass or inertia entry that is not a finite
+    number, a negative mass, a massless link with a rotational inertia, a
+    negative principal moment or moments that violate the triangle
+    inequality. Drake would only warn (and substitute another inertia) or
+    stop with its own wording; this check speaks first."""
+    lines = _inertial_lines(text)
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        name = link.get("name", "?")
+        line = lines.get(name)
+        where = f"{path}: line {line}: link '{name}'" if line else f"{path}: link '{name}'"
+        mass_element = inertial.find("mass")
+        mass = _inertial_number(mass_element, "value", where, "mass", "kg")
+        inertia_element = inertial.find("inertia")
+        entries = {key: _inertial_number(inertia_element, key, where, "inertia", "kg·m²")
+                   for key in INERTIA_ATTRIBUTES}
+        if mass < 0:
+            raise ModelError(f"{where} has a non-physical inertia: negative mass "
+                             f"{mass:g} kg (a mass must be >= 0)")
+        inertia = np.array([[entries["ixx"], entries["ixy"], entries["ixz"]],
+                            [entries["ixy"], entries["iyy"], entries["iyz"]],
+                            [entries["ixz"], entries["iyz"], entries["izz"]]])
+        if mass == 0:
+            if np.any(inertia != 0):
+                given = "mass 0 kg" if mass_element is not None else "no <mass> (0 kg)"
+                raise ModelError(f"{where} has a non-physical inertia: {given} but a non-zero "
+                                 "rotational inertia (a massless link has none); give its "
+                                 "mass, or zero inertia")
+            continue
+        problem = _inertia_problem(inertia)
+        if problem:
+            raise ModelError(f"{where} has a non-physical inertia: {problem}; Drake alone "
+                             "would warn and substitute a different inertia, so the model "
+                             "is rejected")
+
+
+def _inertial_number(element, key: str, where: str, tag: str, unit: str) -> float:
+    """The attribute ``key`` of ``element`` (missing element or attribute: 0,
+    as in Drake's parser), or ModelError if it is not a finite number."""
+    text = None if element is None else element.get(key)
+    if text is None:
+        return 0.0
+    try:
+        value = float(text)
+    except ValueError:
+        raise ModelError(f"{where}: <{tag} {key}=\"{text}\"> is not a number ({unit})"
+                         ) from None
+    if not math.isfinite(value):
+        raise ModelError(f"{where}: <{tag} {key}=\"{text}\"> is not a finite number ({unit})")
+    return value
+
+
+def _inertia_problem(inertia: np.ndarray) -> str | None:
+    """What makes the rotational inertia (kg·m², about the centre of mass;
+    URDF's entries, products as the tensor's off-diagonal entries) impossible
+    for a rigid body, or None. Computed on the matrix scaled to entries <= 1,
+    so that no finite input overflows."""
+    scale = float(np.max(np.abs(inertia)))
+    if scale == 0:
+        return None  # a point mass
+    moments = np.linalg.eigvalsh(inertia / scale)
+    half_trace = 0.5 * float(np.sum(moments))
+    tolerance = _INERTIA_PRECISION * max(1.0 / scale, half_trace)
+    diagonal = np.diag(inertia)
+    principal = ", ".join(f"{scale * m:.6g}" for m in moments)
+    if moments[0] < -tolerance:
+        names = [key for key, value in zip(("ixx", "iyy", "izz"), diagonal) if value < 0]
+        if names:
+            values = ", ".join(f"{key} = {inertia[i, i]:g}" for i, key in
+                               enumerate(("ixx", "iyy", "izz")) if key in names)
+            return (f"negative moment of inertia {values} kg·m² (moments of inertia "
+                    "are >= 0)")
+        return (f"principal moments ({principal}) kg·m²: one is negative, the products "
+                "of inertia are too large for the moments (the inertia matrix must be "
+                "positive semidefinite)")
+    if moments[2] > moments[0] + moments[1] + tolerance:
+        return (f"principal moments ({principal}) kg·m² violate the triangle inequality "
+                "(each must be at most the sum of the other two)")
+    return None
+
+
+def _inertial_lines(text: bytes) -> dict[str, int]:
+    """Link name -> line of its ``<inertial>`` start tag (Drake's messages
+    name that line too); empty if the text cannot be scanned."""
+    import xml.parsers.expat
+
+    lines, stack = {}, []
+    parser = xml.parsers.expat.ParserCreate()
+
+    def start(tag, attributes):
+        if tag == "inertial" and len(stack) == 2 and stack[1][0] == "link":
+            lines.setdefault(stack[1][1], parser.CurrentLineNumber)
+        stack.append((tag, attributes.get("name")))
+
+    def end(tag):
+        stack.pop()
+
+    parser.StartElementHandler, parser.EndElementHandler = start, end
+    try:
+        parser.Parse(text, True)
+    except xml.parsers.expat.ExpatError:
+        return {}
+    return lines
+
+
 def _first_clause(message: str) -> str:
     return message.split(":")[0]
 
@@ -270,13 +393,17 @@ def _explain_drake_error(message: str, path: Path) -> str:
     if "inertia" in detail.lower():
         link = _enclosing_link(path, line)
         body = f"link '{link}'" if link else "a link"
-        moments = re.search(r"principal moments of inertia: ([-\d.e+ ]+?) do not", detail)
+        moments = re.search(r"principal moments of inertia: ([-\d.e+ ]+?) (do not|are "
+                            r"invalid)", detail)
         if moments:
             values = ", ".join(moments[1].split())
+            what = ("violate the triangle inequality (each must be at most the sum of the "
+                    "other two)" if moments[2] == "do not" else
+                    "include a negative one (the inertia matrix must be positive "
+                    "semidefinite)")
             return (f"{where}: {body} has a non-physical inertia: principal moments "
-                    f"({values}) kg·m² violate the triangle inequality (each must be at "
-                    "most the sum of the other two); Drake alone would warn and "
-                    "substitute a different inertia, so the model is rejected")
+                    f"({values}) kg·m² {what}; Drake alone would warn and substitute a "
+                    "different inertia, so the model is rejected")
         if "mass > 0" in detail:
             return f"{where}: {body} has a non-positive mass, so no valid inertia"
         return f"{where}: {body} has a non-physical inertia: {detail}"
