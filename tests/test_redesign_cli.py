@@ -2,11 +2,14 @@
 and a one-line message for every kind of bad input."""
 
 import json
+import os
+import re
 
 import arms
 import pytest
 
 from decoupled.cli import main
+from decoupled.models.bundled import bundled_path
 from decoupled.models.loading import load_model
 
 KEYS = {"feasible", "total_added_mass", "added_mass", "actuator_map", "actuator_inertias",
@@ -56,8 +59,8 @@ def _run(capsys, *args):
 
 def test_kr16_json(capsys, tmp_path):
     out = tmp_path / "kr16.urdf"
-    status, stdout, _ = _run(capsys, "kr16_original", "--out", str(out), "--radius", "0.72",
-                             "--json")
+    status, stdout, err = _run(capsys, "kr16_original", "--out", str(out), "--radius", "0.72",
+                               "--json")
     assert status == 0
     document = json.loads(stdout)
     assert set(document) >= KEYS
@@ -70,6 +73,8 @@ def test_kr16_json(capsys, tmp_path):
     assert document["check"]["decoupled"] is True and document["check"]["samples"] == 1000
     assert document["solver"] == "clarabel" and document["solve_time"] > 0
     assert load_model(out).actuator_map.matrix.tolist() == document["actuator_map"]
+    assert document["warnings"] == [] and document["added_mass_ratio"] < 10
+    assert err == ""
 
 
 def test_2r_summary(capsys, tmp_path):
@@ -93,16 +98,21 @@ def test_links_and_envelopes(capsys, tmp_path):
 
 def test_infeasible_is_exit_1_with_the_reason(capsys, tmp_path):
     out = tmp_path / "never.urdf"
-    status, stdout, _ = _run(capsys, "kr16_original", "--out", str(out), "--radius", "0.72",
-                             "--actuator-map", "identity")
+    status, stdout, err = _run(capsys, "kr16_original", "--out", str(out), "--radius", "0.72",
+                               "--actuator-map", "identity")
     assert status == 1
     assert "NOT possible" in stdout
     assert "M[joint_2_actuator, joint_3_actuator] cannot be made zero" in stdout
     assert "no URDF written" in stdout and not out.exists()
-    status, stdout, _ = _run(capsys, "kr16_original", "--out", str(out), "--radius", "0.72",
-                             "--actuator-map", "identity", "--json")
+    # The contract of exit 1: exactly one line on stderr that says why.
+    assert err.count("\n") == 1 and err.startswith("decoupled redesign: no decoupling design: ")
+    assert "M[joint_2_actuator, joint_3_actuator] cannot be made zero" in err
+    assert err.rstrip().endswith("no URDF written")
+    status, stdout, err = _run(capsys, "kr16_original", "--out", str(out), "--radius", "0.72",
+                               "--actuator-map", "identity", "--json")
     document = json.loads(stdout)
     assert status == 1 and document["feasible"] is False and document["output"] is None
+    assert err.count("\n") == 1 and "no decoupling design" in err
     assert document["infeasibility"]["violations"][0]["entry"] == [
         "joint_2_actuator", "joint_3_actuator"]
 
@@ -181,3 +191,89 @@ def test_a_planar_arm_from_a_file(capsys, tmp_path):
     document = json.loads(stdout)
     assert status == 0 and len(document["maps_tried"]) == 6
     assert document["actuator_map"] == [[1, 0, 0], [1, 1, 0], [1, 1, 1]]
+
+
+@pytest.fixture
+def user_kr16(tmp_path):
+    """A user's copy of the bundled KR 16 (not a bundled name)."""
+    path = tmp_path / "myarm.urdf"
+    path.write_text(bundled_path("kr16_original").read_text())
+    return path
+
+
+def test_a_design_far_heavier_than_the_arm_warns_on_stderr(capsys, tmp_path, user_kr16):
+    out = tmp_path / "x.urdf"
+    status, stdout, err = _run(capsys, str(user_kr16), "--radius", "0.1", "--out", str(out))
+    assert status == 0 and out.is_file()
+    assert err.count("\n") == 1 and err.startswith("decoupled redesign: warning: the design "
+                                                   "adds 8.873e+04 kg, 362 times the arm's own "
+                                                   "moving mass of 245 kg")
+    assert "--max-added-mass" in err
+    # link 1's 2.8e-5 kg of solver noise is gone: no mass, no point masses drawn.
+    assert re.search(r"^link_1 +0$", stdout, re.MULTILINE), stdout
+    assert "point mass" not in stdout.split("link_1", 1)[1].split("\n", 1)[0]
+    assert main(["check", str(out), "--samples", "1000"]) == 0
+    capsys.readouterr()
+    status, stdout, err = _run(capsys, str(user_kr16), "--radius", "0.1", "--out", str(out),
+                               "--json", "--check-samples", "50")
+    document = json.loads(stdout)
+    assert status == 0 and len(document["warnings"]) == 1
+    assert document["warnings"][0] in err and document["added_mass_ratio"] > 300
+    assert document["moving_mass"] == pytest.approx(245.0)
+    assert document["added_mass"]["link_1"] == 0.0
+
+
+def test_kept_noise_is_listed_as_not_drawn(capsys, tmp_path, monkeypatch):
+    from decoupled.redesign import design
+
+    monkeypatch.setattr(design, "NOISE_MASS_FRACTION", 0.1)
+    status, stdout, _ = _run(capsys, "kr16_original", "--radius", "0.72", "--out",
+                             str(tmp_path / "k.urdf"), "--check-samples", "50")
+    assert status == 0
+    assert re.search(r"^link_3 +41\.28 +solver noise, kept in the inertial .* not drawn$",
+                     stdout, re.MULTILINE), stdout
+
+
+def _same_file_paths(tmp_path, source):
+    (tmp_path / "link.urdf").symlink_to(source)
+    (tmp_path / "folder").symlink_to(tmp_path, target_is_directory=True)
+    os.link(source, tmp_path / "hard.urdf")
+    return {"the same name": source, "a symbolic link to it": tmp_path / "link.urdf",
+            "through a linked folder": tmp_path / "folder" / source.name,
+            "a relative name": os.path.relpath(source),
+            "a hard link": tmp_path / "hard.urdf"}
+
+
+@pytest.mark.parametrize("how", ["the same name", "a symbolic link to it",
+                                 "through a linked folder", "a relative name", "a hard link"])
+def test_the_output_may_not_overwrite_the_input(capsys, tmp_path, user_kr16, how):
+    before = user_kr16.read_bytes()
+    out = _same_file_paths(tmp_path, user_kr16)[how]
+    status, stdout, err = _run(capsys, str(user_kr16), "--radius", "0.72", "--out", str(out))
+    assert status == 2 and stdout == "" and err.count("\n") == 1
+    assert "is the URDF the redesign starts from" in err
+    assert user_kr16.read_bytes() == before
+
+
+def test_a_bundled_model_may_not_be_overwritten(capsys):
+    path = bundled_path("2r_coupled")
+    before = path.read_bytes()
+    status, _, err = _run(capsys, "2r_coupled", "--radius", "0.2", "--out", str(path))
+    assert status == 2 and "is the URDF the redesign starts from" in err
+    assert path.read_bytes() == before
+
+
+def test_a_design_that_fails_the_check_says_so_on_stderr(capsys, tmp_path, monkeypatch):
+    from decoupled.redesign import design
+    from decoupled.redesign.regressor import grid_with_points
+
+    # Two angles per joint: a "design" that only looks decoupled on them.
+    monkeypatch.setattr(design, "exact_grids",
+                        lambda plant, joints, oversampling: grid_with_points(plant, joints, 2, 2))
+    out = tmp_path / "coarse.urdf"
+    status, stdout, err = _run(capsys, "kr16_original", "--radius", "0.72", "--out", str(out),
+                               "--check-samples", "200")
+    assert status == 1 and "NOT decoupled" in stdout
+    assert err.count("\n") == 1
+    assert err.startswith(f"decoupled redesign: wrote {out}, but it fails the decoupling check "
+                          "at 200 samples (")

@@ -136,3 +136,65 @@ def test_per_link_envelopes_and_links(original):
     assert not without_3.feasible  # link 3's own centre of mass must move onto joint 3
     failing = {v.condition: v for v in without_3.infeasibility.violations}
     assert failing["gravity_torque"].entry == ("joint_3_actuator",)
+
+
+
+@pytest.fixture(scope="module")
+def heavy(original):
+    """A ball of 0.1 m: feasible, but 362 times the arm's mass, and the
+    solver leaves 2.8e-5 kg of noise on link 1."""
+    return redesign(original, envelope=0.1)
+
+
+def _link_text(urdf_text, link):
+    start = urdf_text.index(f'<link name="{link}"')
+    return urdf_text[start:urdf_text.index("</link>", start)]
+
+
+def test_noise_level_mass_is_dropped(heavy, original, tmp_path):
+    assert heavy.feasible
+    link_1 = heavy.added_mass("link_1")
+    assert link_1.mass == 0.0 and not link_1.negligible and not link_1.drawn
+    assert link_1.point_masses() == ()
+    out = heavy.to_urdf(tmp_path / "heavy.urdf")
+    assert "decoupled_counterweight" not in _link_text(out.read_text(), "link_1")
+    written = load_model(out)
+    for name in ("link_1", "link_2"):
+        before = original.plant.GetBodyByName(name).default_mass()
+        after = written.plant.GetBodyByName(name).default_mass()
+        assert after == pytest.approx(before + heavy.added_mass(name).mass, rel=1e-12)
+    report = check_decoupling(written.plant, written.actuator_map, samples=1000)
+    assert report.decoupled, report.failed
+
+
+def test_a_design_far_heavier_than_the_arm_warns(heavy, optimum):
+    moving = _moving_mass("kr16_original")
+    assert heavy.moving_mass == pytest.approx(moving)
+    assert heavy.added_mass_ratio == pytest.approx(heavy.total_added_mass / moving)
+    assert heavy.added_mass_ratio > 300
+    (warning,) = heavy.warnings
+    assert f"adds {heavy.total_added_mass:.4g} kg" in warning
+    assert f"{heavy.added_mass_ratio:.3g} times the arm's own moving mass" in warning
+    assert "--max-added-mass" in warning and "--radius" in warning and "\n" not in warning
+    assert heavy.to_dict()["warnings"] == [warning]
+    assert optimum.added_mass_ratio < 10 and optimum.warnings == ()
+    assert optimum.to_dict()["warnings"] == []
+
+
+def test_noise_the_design_needs_is_kept_but_not_drawn(original, monkeypatch, tmp_path):
+    # A noise level of 10 % of the arm's mass makes link 3's real 41 kg
+    # counterweight "noise": dropping it would break the decoupling, so it
+    # stays in the inertial, flagged, and is not drawn; link 1's noise goes.
+    monkeypatch.setattr(design, "NOISE_MASS_FRACTION", 0.1)
+    result = redesign(original, envelope=RADIUS)
+    link_1, link_2, link_3 = result.added
+    assert link_1.mass == 0.0 and not link_1.negligible
+    assert not link_2.negligible and link_2.drawn
+    assert link_3.negligible and not link_3.drawn
+    assert link_3.mass == pytest.approx(41.28, rel=1e-3)
+    assert link_3.point_masses() == () and link_3.to_dict()["negligible"] is True
+    text = result.to_urdf(tmp_path / "kept.urdf").read_text()
+    assert 'visual name="decoupled_counterweight' not in _link_text(text, "link_3")
+    assert "solver-noise mass is in this link's inertial" in _link_text(text, "link_3")
+    written = load_model(tmp_path / "kept.urdf")
+    assert check_decoupling(written.plant, written.actuator_map, samples=200).decoupled

@@ -170,6 +170,29 @@ def test_output_errors(written, tmp_path):
         from_plant.to_urdf(tmp_path / "arm.urdf")
 
 
+def test_to_urdf_may_not_overwrite_its_source(written, tmp_path):
+    source, result, _ = written
+    before = source.read_bytes()
+    with pytest.raises(InputError, match="is the URDF the redesign starts from"):
+        result.to_urdf(source)
+    link = tmp_path / "alias.urdf"
+    link.symlink_to(source)
+    with pytest.raises(InputError, match="is the URDF the redesign starts from"):
+        result.to_urdf(link)
+    assert source.read_bytes() == before
+
+
+def test_names_with_double_hyphens_make_valid_comments(tmp_path):
+    # "--" may not appear inside an XML comment, and the redesign's comments
+    # quote link and actuator names.
+    text = bundled_path("2r_coupled").read_text().replace("link_2", "arm--link-")
+    source = tmp_path / "hyphens.urdf"
+    source.write_text(text)
+    result = redesign(source, envelope=0.15)
+    written = load_model(result.to_urdf(tmp_path / "out.urdf"))
+    assert written.plant.HasBodyNamed("arm--link-")
+
+
 def test_the_redesign_is_a_model_of_its_own_name(written):
     _, _, out = written
     assert load_model(out).name == "user_arm_redesigned"

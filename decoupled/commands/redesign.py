@@ -1,8 +1,11 @@
 """``decoupled redesign``: the lightest counterweights that decouple a URDF.
 
 Exit status 0 with the redesigned URDF written (and verified by the
-decoupling check), 1 if no design exists (the reason is printed) or the
-written design fails the check, 2 for bad input.
+decoupling check), 1 if no design exists (the reason is printed, and
+summarised in one line on stderr) or the written design fails the check,
+2 for bad input (also an output path that is the input URDF). A design
+that adds more than ten times the arm's moving mass gets a warning line on
+stderr (and in the JSON's ``warnings``).
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from decoupled.errors import InputError
 from decoupled.models.bundled import BUNDLED_MODELS
@@ -86,6 +90,7 @@ def run(args) -> int:
     from decoupled.models.loading import load_model
     from decoupled.redesign import design
     from decoupled.redesign.envelope import Ball
+    from decoupled.redesign.urdf_output import check_not_source
 
     out = check_output_path(args.out, (".urdf",))
     if args.radius is not None and not (math.isfinite(args.radius) and args.radius > 0):
@@ -110,6 +115,7 @@ def run(args) -> int:
                          "or --envelope LINK=x,y,z,r")
 
     model = load_model(args.urdf)
+    check_not_source(out, model.path)
     envelopes = dict(specified)
     if args.radius is not None:
         for link in args.links or design.default_links(model.plant):
@@ -128,6 +134,7 @@ def run(args) -> int:
             print(json.dumps({**result.to_dict(), "output": None, "check": None}, indent=2))
         else:
             print(infeasible_summary(result))
+        _stderr(f"no decoupling design: {result.infeasibility.reason}; no URDF written")
         return 1
 
     report = _write_checked(result, out, args.check_samples)
@@ -136,7 +143,20 @@ def run(args) -> int:
                           "check": report.to_dict()}, indent=2))
     else:
         print(summary(result, out, report))
-    return 0 if report.decoupled else 1
+    if not report.decoupled:
+        _stderr(f"wrote {out}, but it fails the decoupling check at {report.samples} samples "
+                f"({', '.join(report.failed)})")
+        return 1
+    for warning in result.warnings:
+        _stderr(f"warning: {warning}")
+    return 0
+
+
+def _stderr(message: str) -> None:
+    """One line on stderr, prefixed like the command line's errors."""
+    from decoupled.cli import one_line
+
+    print(f"decoupled redesign: {one_line(message)}", file=sys.stderr)
 
 
 def _write_checked(result, out, samples):
@@ -171,6 +191,11 @@ def summary(result, out, report) -> str:
     for added in result.added:
         if added.mass <= 0:
             lines.append(f"{added.link:<{width}}  {0:>10}")
+            continue
+        if added.negligible:
+            lines.append(f"{added.link:<{width}}  {added.mass:>10.4g}  {'':<24}  solver noise, "
+                         "kept in the inertial (the design needs it within check's tolerance), "
+                         "not drawn")
             continue
         com = ", ".join(f"{x:.3g}" for x in _tidy(added.com))
         atoms = added.point_masses()

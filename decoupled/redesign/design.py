@@ -29,9 +29,24 @@ from decoupled.redesign.result import AddedMass, Attempt, Infeasibility, Redesig
 OBJECTIVES = ("mass", "inertia")
 ACTUATOR_MAP_CHOICES = ("auto", "identity", "model")
 
-NEGLIGIBLE_MASS = 1e-8
-"""Added masses below this fraction of the arm's moving mass are solver
-round-off and are dropped."""
+NOISE_MASS_FRACTION = 1e-6
+"""A counterweight lighter than this fraction of the redesigned arm's moving
+mass (the arm's own plus all added mass) is solver noise. The solvers stop
+at a relative duality gap of 1e-10 (Clarabel) or 1e-9 (SCS) and leave mass
+that the optimum does not need at about that level: up to 3e-10 of this
+scale on the bundled and test arms (KR 16 at r = 0.1 m: 2.8e-5 kg on link 1
+beside 8.9e4 kg elsewhere), while the lightest real counterweight seen is
+8e-4 of it (a 6R's wrist). 1e-6 is also the precision to which every solver
+answer is verified (:data:`~decoupled.redesign.program.VERIFY_TOLERANCE`)
+and ``decoupled check``'s relative tolerance. Such a counterweight is
+dropped (no inertial change, nothing drawn) if the design stays decoupled
+without it, see :data:`NOISE_CHECK_SHARE`; otherwise it stays in the link's
+inertial, marked ``negligible`` and not drawn."""
+
+NOISE_CHECK_SHARE = 0.01
+"""Dropping noise may change the decoupling conditions by at most this
+share of ``decoupled check``'s tolerance (bounded from the reduced system,
+in the 2-norm over every grid row, which bounds each row)."""
 
 DIAGNOSIS_MASS_FACTOR = 10.0
 """Without a user limit, the closest design may add at most this many times
@@ -128,20 +143,49 @@ def redesign(model, *, envelope, links=None, actuator_map="auto", objective="mas
             total_time=time.perf_counter() - start, **common)
 
     candidate, x, system = outcome
-    added = []
-    for k, (link, ball) in enumerate(envelopes.items()):
-        J = pseudo_inertia.to_matrix(x[10 * k:10 * k + 10])
-        if J[3, 3] < NEGLIGIBLE_MASS * scaling.mass:
-            J = np.zeros((4, 4))
-            x[10 * k:10 * k + 10] = 0.0
-        added.append(AddedMass(link, ball, J, original[k]))
+    x, negligible = without_noise(x, system, scaling)
+    added = [AddedMass(link, ball, pseudo_inertia.to_matrix(x[10 * k:10 * k + 10]),
+                       original[k], negligible=bool(negligible[k]))
+             for k, (link, ball) in enumerate(envelopes.items())]
     inertias = system.inertias + system.inertia_rows @ x
     value = (sum(a.mass for a in added) if objective == "mass" else float(np.sum(inertias)))
     return RedesignResult(
         feasible=True, objective_value=value, actuator_map=candidate.actuator_map,
         actuator_inertias=tuple(float(i) for i in inertias), added=tuple(added),
         solve_time=search.solve_time, attempts=tuple(search.attempts),
-        total_time=time.perf_counter() - start, **common)
+        total_time=time.perf_counter() - start, moving_mass=scaling.mass, **common)
+
+
+def without_noise(x, system, scaling) -> tuple[np.ndarray, np.ndarray]:
+    """The design ``x`` (physical pseudo-inertia entries, body after body)
+    with its noise-level counterweights (:data:`NOISE_MASS_FRACTION`) set to
+    zero, lightest first, as long as the design stays within
+    :data:`NOISE_CHECK_SHARE` of check's tolerances; and per body whether it
+    is noise that had to stay (``negligible``)."""
+    x = np.array(x, dtype=float)
+    count = len(x) // 10
+    masses = x[pseudo_inertia.MASS_ENTRY::10]
+    scale = scaling.mass + float(np.sum(np.maximum(masses, 0.0)))
+    noise = [k for k in np.argsort(masses) if masses[k] < NOISE_MASS_FRACTION * scale]
+    negligible = np.zeros(count, dtype=bool)
+    if not noise:
+        return x, negligible
+    rows, _ = system.reduced.least_squares  # |rows @ dx̃| = |scaled conditions' change|
+    units = scaling.parameters(count)
+    inertias = np.abs(system.inertias + system.inertia_rows @ x)
+    largest = float(np.max(inertias)) if len(inertias) else 0.0
+    allowed = NOISE_CHECK_SHARE * _CHECK_RTOL * min(
+        largest / scaling.inertia,
+        scaling.gravity * math.sqrt(largest * scale) / scaling.torque)
+    dropped = x.copy()
+    for k in noise:
+        trial = dropped.copy()
+        trial[10 * k:10 * k + 10] = 0.0
+        if float(np.linalg.norm(rows @ ((trial - x) / units))) <= allowed:
+            dropped = trial
+        else:
+            negligible[k] = True
+    return dropped, negligible
 
 
 def _load(model):

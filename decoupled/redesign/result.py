@@ -31,6 +31,11 @@ class AddedMass:
     envelope: Ball
     pseudo_inertia: np.ndarray
     original: np.ndarray
+    negligible: bool = False
+    """True for mass at the solver's noise level that the design still needs
+    to stay within ``decoupled check``'s tolerance (see
+    :data:`decoupled.redesign.design.NOISE_MASS_FRACTION`): it is in the
+    link's inertial but is not drawn and has no point masses."""
 
     @property
     def mass(self) -> float:
@@ -59,7 +64,13 @@ class AddedMass:
 
     def point_masses(self) -> tuple[PointMass, ...]:
         """rank J point masses inside the envelope with exactly these moments."""
-        return point_masses(self.pseudo_inertia, self.envelope) if self.mass > 0 else ()
+        return (point_masses(self.pseudo_inertia, self.envelope)
+                if self.mass > 0 and not self.negligible else ())
+
+    @property
+    def drawn(self) -> bool:
+        """Whether the redesigned URDF draws this counterweight."""
+        return self.mass > 0 and not self.negligible
 
     def ellipsoid(self) -> EquivalentEllipsoid | None:
         return (EquivalentEllipsoid.from_pseudo_inertia(self.pseudo_inertia, self.envelope)
@@ -71,7 +82,7 @@ class AddedMass:
 
     def to_dict(self) -> dict:
         document = {"link": self.link, "mass": self.mass, "envelope": self.envelope.to_dict(),
-                    "envelope_margin": self.envelope_margin}
+                    "envelope_margin": self.envelope_margin, "negligible": self.negligible}
         ellipsoid = self.ellipsoid()
         if ellipsoid is None:
             return document
@@ -158,6 +169,14 @@ class Infeasibility:
                 "closest_design_mass_limit": self.diagnosis_budget}
 
 
+HEAVY_DESIGN_FACTOR = 10.0
+"""A design that adds more than this many times the arm's own moving mass
+comes with a warning (on stderr, and in ``warnings``): it is feasible, but
+the envelopes are so small that the counterweights need a very short lever
+arm, hence a lot of mass. The same factor bounds the closest-design search
+of an infeasible problem (``DIAGNOSIS_MASS_FACTOR``)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class Attempt:
     """One actuator map tried: its matrix, relocated motors and outcome."""
@@ -178,7 +197,8 @@ class RedesignResult:
     kg·m²). Infeasible: ``infeasibility`` says why. ``attempts`` lists every
     map tried; ``solve_time`` (s) is the solvers' wall time summed over them;
     ``samples`` the grid sizes of the decoupling conditions; ``total_time``
-    (s) the whole call, model loading included.
+    (s) the whole call, model loading included; ``moving_mass`` (kg) the
+    arm's own mass that is not welded to the world, before the redesign.
     """
 
     model: str
@@ -196,10 +216,32 @@ class RedesignResult:
     max_added_mass: float | None = None
     infeasibility: Infeasibility | None = None
     total_time: float = 0.0
+    moving_mass: float | None = None
 
     @property
     def total_added_mass(self) -> float:
         return float(sum(a.mass for a in self.added))
+
+    @property
+    def added_mass_ratio(self) -> float | None:
+        """Total added mass / the arm's moving mass (None if unknown or infeasible)."""
+        if not self.feasible or not self.moving_mass:
+            return None
+        return self.total_added_mass / self.moving_mass
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """One line each: what a feasible design does that a user should
+        know before building it (a design far heavier than the arm)."""
+        ratio = self.added_mass_ratio
+        if ratio is None or ratio <= HEAVY_DESIGN_FACTOR:
+            return ()
+        return (f"the design adds {self.total_added_mass:.4g} kg, {ratio:.3g} times the "
+                f"arm's own moving mass of {self.moving_mass:.4g} kg (warned above "
+                f"{HEAVY_DESIGN_FACTOR:g} times): the envelopes are small, so the "
+                "counterweights sit close to the joints and must be heavy; larger envelopes "
+                "(--radius, --envelope) need less mass, and --max-added-mass KG caps it "
+                "(no design if none fits under the cap)",)
 
     def added_mass(self, link: str) -> AddedMass:
         for added in self.added:
@@ -234,6 +276,9 @@ class RedesignResult:
                             "status": a.status, "objective": a.objective}
                            for a in self.attempts],
             "links": [a.to_dict() for a in self.added] if self.feasible else None,
+            "moving_mass": self.moving_mass,
+            "added_mass_ratio": self.added_mass_ratio,
+            "warnings": list(self.warnings),
             "infeasibility": None if self.infeasibility is None else self.infeasibility.to_dict(),
         }
         return document

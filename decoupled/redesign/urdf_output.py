@@ -6,11 +6,13 @@ transmissions, comments, other namespaces); the redesign changes only
 * each design link's ``<inertial>``: replaced by the link plus its added mass
   (combined mass, centre of mass, inertia about the new centre of mass, in the
   link's axes), a valid rigid body because both parts are;
-* one ``<visual>`` per counterweight: the uniform solid ellipsoid of the same
-  mass, centre of mass and inertia (:mod:`decoupled.redesign.ellipsoid`), as
-  Drake's ``<drake:ellipsoid>`` (Drake's URDF parser has no plain
-  ``<ellipsoid>``; tools other than Drake may ignore it), with a comment giving
-  its mass, size, density and whether it fits in the envelope;
+* one ``<visual>`` per counterweight (none for mass at the solver's noise
+  level that the design keeps, see ``AddedMass.negligible``): the uniform
+  solid ellipsoid of the same mass, centre of mass and inertia
+  (:mod:`decoupled.redesign.ellipsoid`), as Drake's ``<drake:ellipsoid>``
+  (Drake's URDF parser has no plain ``<ellipsoid>``; tools other than Drake
+  may ignore it), with a comment giving its mass, size, density and whether
+  it fits in the envelope;
 * when that ellipsoid is flat or reaches outside the envelope (the usual
   case at the optimum: point masses on the envelope's surface), also the
   point masses that realise the same moments inside the envelope
@@ -26,13 +28,14 @@ carries the solver's design exactly.
 
 from __future__ import annotations
 
+import os
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from decoupled.errors import ModelError
+from decoupled.errors import InputError, ModelError
 from decoupled.fileio import check_output_path, write_text
 from decoupled.models.actuator_map import NAMESPACE
 from decoupled.models.rigid_body import steel_sphere_radius
@@ -50,9 +53,27 @@ _ROUND_OFF = 1e-12  # entries below this fraction of their scale are written as 
 
 
 def write_redesigned_urdf(result, path) -> Path:
-    """Writes ``result`` (a feasible RedesignResult from a URDF) to ``path``."""
+    """Writes ``result`` (a feasible RedesignResult from a URDF) to ``path``,
+    which must not be the URDF it came from."""
     path = check_output_path(path, (".urdf",))
+    check_not_source(path, result.source)
     return write_text(path, redesigned_urdf_text(result))
+
+
+def check_not_source(path, source) -> None:
+    """InputError if writing ``path`` would replace the file ``source`` (the
+    same file by name, through symbolic links or as a hard link)."""
+    if source is None:
+        return
+    path, source = Path(path), Path(source)
+    try:
+        same = path.resolve() == source.resolve() or (path.exists() and
+                                                      os.path.samefile(path, source))
+    except OSError:
+        return  # check_output_path and the loader report unreadable paths
+    if same:
+        raise InputError(f"cannot write {path}: it is the URDF the redesign starts from "
+                         f"({source}); write the redesign to another file")
 
 
 def redesigned_name(name: str) -> str:
@@ -81,14 +102,20 @@ def redesigned_urdf_text(result) -> str:
             raise ModelError(f"{source}: no <link name=\"{added.link}\"> to put the "
                              "counterweight on")
         _replace_inertial(link, added.combined(), added.envelope.radius, space)
-        _add_counterweight(link, added, space)
+        if added.drawn:
+            _add_counterweight(link, added, space)
+        else:
+            _append(link, _comment(
+                f" decoupled redesign: {added.mass:.3g} kg of solver-noise mass is in this "
+                "link's inertial (the design leaves check's tolerance without it); it is "
+                "not drawn. "), 2, space)
 
     for old in [child for child in root if child.tag == f"{{{NAMESPACE}}}actuator_map"]:
         _remove(root, old)
-    _append(root, ET.Comment(" Actuator coordinates phi = T q (decoupled.models.actuator_map); "
+    _append(root, _comment(" Actuator coordinates phi = T q (decoupled.models.actuator_map); "
                              "Drake ignores this element. "), 1, space)
     _append(root, _actuator_map_element(result.actuator_map), 1, space)
-    _insert(root, 0, ET.Comment(_summary(result)), 1, space)
+    _insert(root, 0, _comment(_summary(result)), 1, space)
 
     body = ET.tostring(root, encoding="unicode")
     if not prolog.lstrip().startswith("<?xml"):
@@ -135,7 +162,7 @@ def _add_counterweight(link, added, space) -> None:
                   c=_number(c))
     material = ET.SubElement(visual, "material", name=VISUAL_NAME)
     ET.SubElement(material, "color", rgba=MATERIAL_RGBA)
-    _append(link, ET.Comment(_counterweight_comment(added, ellipsoid)), 2, space)
+    _append(link, _comment(_counterweight_comment(added, ellipsoid)), 2, space)
     _append(link, visual, 2, space)
     taken.add(name)
     if ellipsoid.exact and ellipsoid.protrusion(added.envelope) <= 1e-9 * added.envelope.radius:
@@ -145,7 +172,7 @@ def _add_counterweight(link, added, space) -> None:
     text = ", ".join(f"{atom.mass:.4g} kg at "
                      f"({', '.join(f'{x:.4g}' for x in _clean(atom.position, radius))}) m"
                      for atom in atoms)
-    _append(link, ET.Comment(f" The same moments as {len(atoms)} point mass(es) inside the "
+    _append(link, _comment(f" The same moments as {len(atoms)} point mass(es) inside the "
                              f"envelope: {text}.\n  Each is marked by a steel sphere of its "
                              "mass (markers only: the spheres' own inertia is not part of the "
                              "design). "), 2, space)
@@ -209,6 +236,10 @@ def _summary(result) -> str:
              + ", ".join(f"{n} {i:.6g}" for n, i in zip(result.actuator_map.names,
                                                        result.actuator_inertias)),
              "  actuator map: " + "; ".join(describe(result.actuator_map))]
+    if result.warnings:
+        lines.append(f"  warning: the added mass is {result.added_mass_ratio:.3g} times the "
+                     f"arm's own moving mass ({result.moving_mass:.4g} kg): larger envelopes "
+                     "need less")
     if added:
         lines.append("  The <inertial> of each link below includes its counterweight; the "
                      "counterweights are drawn as visuals named decoupled_counterweight*. ")
@@ -219,6 +250,16 @@ def _summary(result) -> str:
 
 
 # ------------------------------------------------------------- formatting ---
+
+def _comment(text: str) -> ET.Element:
+    """An XML comment of ``text``, which may hold user names: XML forbids
+    "--" inside a comment and a "-" at its end, so those become "- -"."""
+    while "--" in text:
+        text = text.replace("--", "- -")
+    if text.endswith("-"):
+        text += " "
+    return ET.Comment(text)
+
 
 def _number(value: float) -> str:
     value = float(value)
