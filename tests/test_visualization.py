@@ -214,3 +214,28 @@ def test_printable_keeps_line_breaks_and_replaces_other_controls():
     # A two-line title stays two lines; a URDF name's control characters are not drawn.
     assert printable("original (Table I)\nkr16_original") == "original (Table I)\nkr16_original"
     assert printable("link\x00\t\x1b1") == "link???1"
+
+
+def _labels(panels):
+    from decoupled.visualization.drawing import legend_handles
+
+    return [handle.get_label() for handle in legend_handles(panels)]
+
+
+def test_the_paper_is_named_only_for_the_bundled_models(tmp_path, scenes):
+    from decoupled.models.bundled import bundled_path
+
+    q = np.zeros(3)
+    bundled = _labels([Panel(scenes["kr16_original"], q)])
+    assert "the structure as designed (the paper's parts)" in bundled
+    copy = tmp_path / "myarm.urdf"
+    copy.write_text(bundled_path("kr16_original").read_text())
+    user = _labels([Panel(ArmScene(copy), q)])
+    assert "the structure as designed" in user
+    assert not any("paper" in label for label in user), user
+    # Side by side with a bundled model, the shared legend does not claim the paper either.
+    mixed = _labels([Panel(scenes["kr16_original"], q), Panel(ArmScene(copy), q)])
+    assert not any("paper" in label for label in mixed), mixed
+    both = _labels([Panel(scenes["kr16_original"], q), Panel(scenes["kr16_decoupled"], q)])
+    assert {"the structure as designed (the paper's parts)",
+            "mass added by the redesign (counterweights)"} <= set(both)

@@ -57,6 +57,19 @@ def bundled_path(name: str) -> Path:
     return _extracted.enter_context(importlib.resources.as_file(resource))
 
 
+def is_bundled(path) -> bool:
+    """Whether ``path`` is the installed file of one of the bundled models
+    (a copy elsewhere is the user's model, not the package's)."""
+    path = Path(path)
+    for name in BUNDLED_MODELS:
+        try:
+            if path.resolve() == bundled_path(name).resolve():
+                return True
+        except OSError:
+            continue
+    return False
+
+
 def source_directory() -> Path:
     """The repository's ``urdf/`` folder, which ``python -m decoupled.models``
     rewrites by default: only when the package is installed editable from a

@@ -261,29 +261,41 @@ def draw_arm(ax, panel: Panel, *, view=DEFAULT_VIEW) -> list[np.ndarray]:
     return points
 
 
+ORIGINAL_ELSEWHERE = "the structure as designed"
+"""The legend's words for the bundled palette's orange on a model that is not
+one of the bundled (paper) models: the URDF's own links, not the paper's."""
+
+
 def legend_handles(panels) -> list:
     """Legend entries: the colours of the bundled palette that ``panels``
-    show (what each colour means), then the markers."""
+    show (what each colour means), then the markers. The orange structure is
+    "the paper's parts" only if every panel showing it is a bundled model."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     from decoupled.models import visuals
+    from decoupled.models.bundled import is_bundled
 
     palette = {m.rgba: m for m in (visuals.ORIGINAL, visuals.ADDED_MASS, visuals.MOTOR,
                                    visuals.TRANSMISSION, visuals.BASE)}
-    seen, handles = set(), []
+    shown = {}  # rgba -> whether only bundled models show it, in order of appearance
     for panel in panels:
         if not panel.shapes:
             continue
+        bundled = is_bundled(panel.scene.model.path)
         for placed in panel.scene.shapes():
             rgba = tuple(round(c, 6) for c in placed.rgba)
-            if rgba in seen:
-                continue
-            seen.add(rgba)
-            material = palette.get(rgba)
-            if material is not None:
-                handles.append(Patch(color=rgba, label=material.meaning.split(": ", 1)[1]))
-    if len(seen) > len(handles):
+            shown[rgba] = shown.get(rgba, True) and bundled
+    handles = []
+    for rgba, only_bundled in shown.items():
+        material = palette.get(rgba)
+        if material is None:
+            continue
+        label = material.meaning.split(": ", 1)[1]
+        if material is visuals.ORIGINAL and not only_bundled:
+            label = ORIGINAL_ELSEWHERE
+        handles.append(Patch(color=rgba, label=label))
+    if len(shown) > len(handles):
         handles.append(Patch(color=DEFAULT_RGBA, label="the URDF's own colours"))
     handles += [
         Line2D([], [], color="black", ls="-.", lw=1.0, label="joint axis"),
