@@ -90,19 +90,22 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_table(tmp_path):
     assert not (tmp_path / "killed" / "results.parquet").exists()
     finished = subprocess.run([*argv, "--resume"], capture_output=True, text=True)
     assert finished.returncode == 0, finished.stderr
-    assert f"{24 - 2 * done} run now" in finished.stdout
+    assert f"24 runs (24 ok): {24 - 2 * done} ran now in " in finished.stdout
+    assert f"{2 * done} were on disk already" in finished.stdout
     run_sweep(_checked(), tmp_path / "whole", workers=1, progress=False)
     assert _rows(tmp_path / "killed") == _rows(tmp_path / "whole")
 
 
-def test_sigterm_stops_a_sweep_cleanly(tmp_path):
+def test_sigterm_stops_a_sweep_with_143_and_resume_finishes_it(tmp_path):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "t"
     argv = [sys.executable, "-m", "decoupled", "sweep", "--controller", "lqr",
             "--vary", "plant_inertia=grid:2:4:40", "--design-inertia", "3", "--steps", "256",
-            "--tolerance", "0.5",
-            "--max-steps", "1024", "--workers", "2", "--chunk-size", "2", "--no-progress",
-            "--out", str(tmp_path / "t")]
+            "--tolerance", "0.5", "--max-steps", "1024", "--workers", "2", "--chunk-size", "2",
+            "--no-progress", "--no-figures", "--out", str(out)]
     process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    chunks = tmp_path / "t" / "chunks"
+    chunks = out / "chunks"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and process.poll() is None:
         if chunks.is_dir() and any(chunks.glob("chunk-*.parquet")):
@@ -110,9 +113,16 @@ def test_sigterm_stops_a_sweep_cleanly(tmp_path):
         time.sleep(0.02)
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=60)
-    assert process.returncode == 130, err
-    assert "rerun with --resume" in err and "Traceback" not in err
-    assert not list(chunks.glob(".chunk-*"))
+    assert process.returncode == 143, err
+    assert err == (f"decoupled sweep: terminated; the finished chunks are in {out}: rerun "
+                   "with --resume to finish the sweep\n")
+    done = sorted(chunks.glob("chunk-*.parquet"))
+    assert 1 <= len(done) < 20 and not (out / "results.parquet").exists()
+    assert all(pq.read_metadata(path).num_rows == 2 for path in done)  # whole chunks only
+    assert not [p for p in out.rglob(".*") if p.is_file()]  # no half-written file
+    finished = subprocess.run([*argv, "--resume"], capture_output=True, text=True)
+    assert finished.returncode == 0, finished.stderr
+    assert finished.stdout.startswith(f"40 runs (40 ok): {40 - 2 * len(done)} ran now in ")
 
 
 def test_dask_gives_the_local_table(tmp_path):
@@ -128,10 +138,81 @@ def test_dask_gives_the_local_table(tmp_path):
     assert _rows(tmp_path / "dask") == _rows(tmp_path / "local")
 
 
-def test_an_unreachable_scheduler_is_an_input_error(tmp_path):
+def test_an_unreachable_scheduler_is_an_input_error_before_any_folder(tmp_path):
     with pytest.raises(InputError, match="cannot reach a Dask scheduler"):
-        run_sweep(_checked(samples=1), tmp_path / "x", scheduler="tcp://127.0.0.1:9",
+        run_sweep(_checked(samples=1), tmp_path / "x" / "y", scheduler="tcp://127.0.0.1:9",
                   progress=False, connect_timeout=0.5)
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_sweep_stopped_before_its_first_chunk_leaves_the_folder_as_it_was(
+        tmp_path, monkeypatch, existing):
+    from decoupled.sweep import runner
+
+    out = tmp_path / "a" / "b"
+    if existing:
+        out.mkdir(parents=True)
+        (out / "notes.txt").write_text("mine")
+
+    def interrupted(task):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "execute_chunk", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(_checked(samples=1), out, workers=1, progress=False)
+    if existing:
+        assert [p.name for p in (tmp_path / "a").rglob("*")] == ["b", "notes.txt"]
+    else:
+        assert not (tmp_path / "a").exists()
+
+
+def test_a_failure_after_the_first_chunk_keeps_the_chunks(tmp_path, monkeypatch):
+    from decoupled.sweep import runner
+
+    calls = []
+
+    def second_fails(task):
+        calls.append(task)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return runner_execute(task)
+
+    runner_execute = runner.execute_chunk
+    monkeypatch.setattr(runner, "execute_chunk", second_fails)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(_checked(samples=1), tmp_path / "a", workers=1, chunk_size=2,
+                  progress=False)
+    assert [p.name for p in (tmp_path / "a" / "chunks").iterdir()] == ["chunk-000000.parquet"]
+    assert (tmp_path / "a" / "sweep.json").is_file()
+
+
+@pytest.mark.parametrize("runs, ran, workers, expected", [
+    (20, 20, 2, "20 runs (20 ok) in 2.0 s on 2 workers (10 runs/s) -> DIR/results.parquet"),
+    (1, 1, 1, "1 run (1 ok) in 2.0 s on 1 worker (0.5 runs/s) -> DIR/results.parquet"),
+    (20, 2, 1, "20 runs (20 ok): 2 ran now in 2.0 s on 1 worker (1 run/s), 18 were on disk "
+     "already -> DIR/results.parquet"),
+    (20, 19, 1, "20 runs (20 ok): 19 ran now in 2.0 s on 1 worker (9.5 runs/s), 1 was on "
+     "disk already -> DIR/results.parquet"),
+    (20, 0, 0, "nothing left to run: 20 runs (20 ok) already in DIR -> DIR/results.parquet"),
+])
+def test_the_summary_line(runs, ran, workers, expected):
+    from pathlib import Path
+
+    from decoupled.commands.sweep import summary
+    from decoupled.sweep.runner import SweepOutcome
+
+    outcome = SweepOutcome(folder=Path("DIR"), runs=runs, ran=ran, statuses={"ok": runs},
+                           wall_time=2.0, workers=workers)
+    assert summary(outcome, scheduler=False) == expected
+
+
+def test_engine_simulate_keeps_to_the_wall_time_budget(tmp_path):
+    checked = check_spec(SweepSpec(controllers=["lqr"], engine="simulate",
+                                   max_wall_time=1e-6, parameters={"plant_inertia": 3.0}))
+    run_sweep(checked, tmp_path / "w", workers=1, progress=False)
+    (row,) = read_results(tmp_path / "w").to_pylist()
+    assert row["status"] == "failed" and "--max-wall-time" in row["reason"]
 
 
 def test_invalid_runs_are_rows_with_their_reason(tmp_path):
@@ -159,6 +240,16 @@ def test_the_arm_with_a_payload(tmp_path):
     assert loaded["max_torque_2"] > unloaded["max_torque_2"]  # the payload weighs on joint 2
     assert loaded["ise_2"] > 2 * unloaded["ise_2"]
     assert unloaded["engine"] == "arm" and unloaded["payload_mass"] == 0.0
+    assert unloaded["warnings"] is None
+
+
+def test_a_coupled_arm_run_says_so(tmp_path):
+    checked = check_spec(SweepSpec(loop="arm", controllers=["lqr"], allow_coupled=True,
+                                   robot="kr16", parameters={"model": "2r_coupled"}))
+    run_sweep(checked, tmp_path / "arm", workers=1, progress=False)
+    (row,) = read_results(tmp_path / "arm").to_pylist()
+    assert row["status"] == "ok"
+    assert row["warnings"].startswith("the model is not dynamically decoupled")
 
 
 def test_figures_from_the_command(tmp_path, capsys):

@@ -79,13 +79,16 @@ def _spec(**kwargs):
     (_spec(parameters={"plant_inertia": "uniform:0.7:0.3"}), r"plant_inertia: empty range"),
     (_spec(parameters={"tf": "grid:1:1:3"}), r"tf: empty range"),
     (_spec(parameters={"plant_inertia": "uniform:-0.1:0.7"}),
-     r"plant_inertia: uniform:-0.1:0.7 can be <= 0"),
+     r"plant_inertia: uniform:-0.1:0.7 can draw values down to -0.1 kg·m², but "
+     r"plant_inertia must be positive$"),
     (_spec(parameters={"plant_inertia": "normal:0.5:0.1"}),
-     r"plant_inertia: normal:0.5:0.1 can be <= 0.*truncate it"),
-    (_spec(parameters={"design_inertia": "grid:0:1:5"}), r"design_inertia: grid:0:1:5 can be <= 0"),
-    (_spec(parameters={"inertia_ratio": "values:1,-2"}), r"inertia_ratio: .* can be <= 0"),
+     r"plant_inertia: normal:0.5:0.1 is unbounded below.*truncate it"),
+    (_spec(parameters={"design_inertia": "grid:0:1:5"}),
+     r"design_inertia: grid:0:1:5 includes 0 kg·m², but design_inertia must be positive$"),
+    (_spec(parameters={"inertia_ratio": "values:1,-2"}),
+     r"inertia_ratio: values:1,-2 includes -2, but inertia_ratio must be positive"),
     (_spec(parameters={"r": "normal:0.05:0.01"}), r"r: normal.*\(truncate it"),
-    (_spec(parameters={"friction_scale": -1.0}), r"friction_scale: -1 can be negative"),
+    (_spec(parameters={"friction_scale": -1.0}), r"^friction_scale must be >= 0, got -1$"),
     (_spec(parameters={"plant_inertia": "gauss:1:2"}), r"plant_inertia: unknown distribution"),
     (_spec(parameters={"plant_inertia": "uniform:0.3"}), r"plant_inertia: uniform takes 2"),
     (_spec(parameters={"plant_inertia": "normal:0.5:0.1:0.9:0.8"}),
@@ -103,6 +106,22 @@ def _spec(**kwargs):
     (_spec(robot="puma"), r"unknown robot"),
     (_spec(loop="arm", parameters={"model": "values:kr16_decoupled,nowhere.urdf"}),
      r"model: nowhere.urdf: no such file"),
+    (_spec(samples=0, parameters={"plant_inertia": "uniform:0.3:0.7"}),
+     r"^samples: must be a whole number >= 1, got 0$"),
+    (_spec(samples=3, parameters={"plant_inertia": "grid:0.3:0.7:3"}),
+     r"^samples: 3 Monte Carlo samples need a random parameter \(uniform, normal or lognormal"),
+    (_spec(tolerance=0.5, engine="simulate"),
+     r"^tolerance does not apply to engine simulate: only the batched engine refines"),
+    (_spec(max_steps=1024, engine="simulate"), r"^max_steps does not apply to engine simulate"),
+    (_spec(max_wall_time=5.0), r"^max_wall_time does not apply to the batched engine: its runs "
+     r"share one fixed-step simulation"),
+    (_spec(allow_coupled=True), r"^allow_coupled does not apply to the joint loop"),
+    (_spec(loop="arm", steps=1024), r"^steps does not apply to the arm loop"),
+    (_spec(loop="arm", engine="simulate"), r"^engine does not apply to the arm loop"),
+    (_spec(loop="arm", max_wall_time=0.0), r"^max_wall_time: must be a positive number of "
+     r"seconds \(inf: no budget\), got 0.0$"),
+    (_spec(loop="arm", robot="kr16", parameters={"model": "2r_coupled"}),
+     r"^model '2r_coupled' is not dynamically decoupled \(off diagonal .* --allow-coupled"),
 ])
 def test_bad_specs_are_refused_naming_the_field(spec, message):
     with pytest.raises(InputError, match=message):
@@ -124,6 +143,64 @@ def test_malformed_files_name_the_field(tmp_path, text, message):
         load_spec(path)
 
 
+@pytest.mark.parametrize("text, message", [
+    ("parameters:\n  plant_inertia: 0.3\n  plant_inertia: uniform:0.3:0.7\n",
+     "parameters: plant_inertia is given twice"),
+    ("seed: 1\nseed: 2\n", "seed is given twice"),
+])
+def test_a_key_given_twice_in_a_file_is_refused(tmp_path, text, message):
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=f"^{path}: {message}$"):
+        load_spec(path)
+
+
+def test_options_that_apply_are_kept_and_written_and_the_others_not():
+    arm = check_spec(_spec(loop="arm", max_wall_time=math.inf))
+    assert arm.describe()["max_wall_time"] == math.inf
+    assert not {"engine", "steps", "tolerance", "max_steps"} & set(arm.describe())
+    text = arm.to_yaml()
+    assert "max_wall_time: .inf" in text and "allow_coupled: false" in text
+    for key in ("engine", "steps", "tolerance", "max_steps"):
+        assert f"\n{key}:" not in text, key
+    batched = check_spec(_spec()).to_yaml()
+    assert "engine: batched" in batched and "max_steps: 131072" in batched
+    assert "\nsteps:" not in batched and "max_wall_time" not in batched  # 0: per controller
+    assert "\nsteps: 512" in check_spec(_spec(steps=512)).to_yaml()
+
+
+def test_a_model_path_is_stored_absolute_and_the_written_spec_runs_from_elsewhere(
+        tmp_path, monkeypatch):
+    import shutil
+
+    from decoupled.models.loading import resolve_path
+
+    (tmp_path / "models").mkdir()
+    shutil.copy(resolve_path("2r_decoupled"), tmp_path / "models" / "my_arm.urdf")
+    monkeypatch.chdir(tmp_path / "models")
+    checked = check_spec(_spec(loop="arm", parameters={"model": "my_arm.urdf"}))
+    assert checked.axis("model").value == str(tmp_path / "models" / "my_arm.urdf")
+    (tmp_path / "spec.yaml").write_text(checked.to_yaml())
+    monkeypatch.chdir(tmp_path)
+    again = check_spec(load_spec(tmp_path / "spec.yaml"))
+    assert again.describe() == checked.describe()
+    with pytest.raises(InputError, match=r"model: my_arm\.urdf: no such file"):
+        check_spec(_spec(loop="arm", parameters={"model": "my_arm.urdf"}))  # cwd-relative
+    monkeypatch.chdir(tmp_path / "models")
+    choices = check_spec(_spec(loop="arm", parameters={
+        "model": "values:2r_decoupled,my_arm.urdf"})).axis("model").distribution
+    assert choices.values == ["2r_decoupled", str(tmp_path / "models" / "my_arm.urdf")]
+
+
+def test_a_coupled_model_runs_as_the_robots_original_or_when_allowed():
+    pair = check_spec(_spec(loop="arm", robot="kr16",
+                            parameters={"model": "values:kr16_decoupled,kr16_original"}))
+    assert pair.coupled == ("kr16_original",)  # validate --robot kr16 runs it too
+    allowed = check_spec(_spec(loop="arm", robot="kr16", allow_coupled=True,
+                               parameters={"model": "2r_coupled"}))
+    assert allowed.coupled == ("2r_coupled",)
+
+
 def test_one_controller_may_be_given_without_a_list(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text("controllers: lqr, pid\n")
@@ -141,10 +218,46 @@ def test_an_unreadable_file_is_an_input_error(tmp_path):
     (["--controller", "lqr,pd"], "unknown controller 'pd'"),
     (["--vary", "stiffness=uniform:1:2"], "unknown parameter 'stiffness'"),
     (["--vary", "plant_inertia=uniform:0.5:0.5"], "plant_inertia: empty range"),
-    (["--vary", "plant_inertia=normal:0.5:0.2"], "plant_inertia: normal:0.5:0.2 can be <= 0"),
+    (["--vary", "plant_inertia=normal:0.5:0.2"],
+     "--vary plant_inertia: normal:0.5:0.2 is unbounded below"),
     (["--vary", "plant_inertia"], "expected NAME=VALUE"),
-    (["--controller", "lqr", "--gamma", "3"], "gamma: a parameter of the mrac controller"),
+    (["--controller", "lqr", "--gamma", "3"], "--gamma: a parameter of the mrac controller"),
     (["SPEC.yaml"], "cannot read sweep spec SPEC.yaml"),
+    # Checked before the folder is made.
+    (["--workers", "0"], "--workers must be at least 1, got 0"),
+    (["--chunk-size", "0"], "--chunk-size must be at least 1, got 0"),
+    (["--scheduler", "notanaddress"], "--scheduler 'notanaddress': not a scheduler address "
+     "(missing port number"),
+    (["--scheduler", "ftp://host:1"], "not a scheduler address (unknown address scheme"),
+    # Ignored or overridden input, refused naming the flag.
+    (["--samples", "0", "--vary", "plant_inertia=uniform:0.3:0.7"],
+     "--samples: must be a whole number >= 1, got 0"),
+    (["--samples", "3"], "--samples: 3 Monte Carlo samples need a random parameter"),
+    (["--samples", "3", "--vary", "tf=grid:1:2:3"], "--samples: 3 Monte Carlo samples need"),
+    (["--vary", "tf=grid:1:2:3", "--vary", "tf=values:1,2"],
+     "tf: given twice, by --vary tf and --vary tf; give each parameter once"),
+    (["--inertia", "0.5", "--vary", "plant_inertia=grid:0.3:0.7:3"],
+     "plant_inertia: given twice, by --inertia and --vary plant_inertia"),
+    (["--set", "plant_inertia=0.5", "--vary", "inertia=grid:0.3:0.7:3"],
+     "plant_inertia: given twice, by --set plant_inertia and --vary inertia"),
+    (["--q", "1e5", "1e3", "--vary", "q_position=loggrid:1e4:1e6:3"],
+     "q_position: given twice, by --q (q_position) and --vary q_position"),
+    (["--tf", "0"], "error: --tf must be positive, got 0 s\n"),
+    (["--inertia", "-1"], "error: --inertia must be positive, got -1 kg·m²\n"),
+    (["--vary", "tf=uniform:0:2", "--samples", "4"],
+     "error: --vary tf: uniform:0:2 can draw values down to 0 s, but tf must be positive\n"),
+    (["--friction-scale", "-1"], "error: --friction-scale must be >= 0, got -1\n"),
+    # Options that do not apply to the loop or engine.
+    (["--loop", "arm", "--steps", "1024"], "--steps does not apply to the arm loop"),
+    (["--loop", "arm", "--engine", "batched"], "--engine does not apply to the arm loop"),
+    (["--max-wall-time", "5"], "--max-wall-time does not apply to the batched engine: its "
+     "runs share one fixed-step simulation, bounded by --max-steps"),
+    (["--engine", "simulate", "--tolerance", "1e-3"],
+     "--tolerance does not apply to engine simulate"),
+    (["--allow-coupled"], "--allow-coupled does not apply to the joint loop"),
+    # A coupled arm, as validate refuses it.
+    (["--loop", "arm", "--set", "model=2r_coupled", "--robot", "kr16"],
+     "error: model '2r_coupled' is not dynamically decoupled (off diagonal"),
 ])
 def test_the_command_exits_2_with_one_line(tmp_path, capsys, argv, message):
     status = main(["sweep", *argv, "--out", str(tmp_path / "out"), "--no-progress"])
@@ -152,6 +265,23 @@ def test_the_command_exits_2_with_one_line(tmp_path, capsys, argv, message):
     assert status == 2
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_allow_coupled_goes_with_a_spec_file_too(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text("loop: arm\nrobot: kr16\nparameters: {model: 2r_coupled}\n")
+    status = main(["sweep", str(path), "--out", str(tmp_path / "out")])
+    assert status == 2 and "--allow-coupled" in capsys.readouterr().err
+    from decoupled.commands.sweep import spec_from_args
+
+    spec, labels, given = spec_from_args(_parse([str(path), "--allow-coupled"]))
+    assert spec.allow_coupled and check_spec(spec, labels, given).coupled == ("2r_coupled",)
+
+
+def _parse(argv):
+    from decoupled.cli import make_parser
+
+    return make_parser().parse_args(["sweep", *argv, "--out", "unused"])
 
 
 def test_the_design_crosses_grids_with_samples_and_shares_the_samples():

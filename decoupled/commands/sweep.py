@@ -7,8 +7,9 @@ Either a spec file (``decoupled sweep SPEC.yaml --out DIR``, see
         --samples 1000 --seed 0 --design-inertia 0.4 --friction-scale 1 --out DIR
 
 Exit status 0 when the sweep completed (runs that diverged are rows of the
-table, not errors), 2 on a bad spec, 130 when interrupted (``--resume``
-finishes it).
+table, not errors), 2 on a bad spec (before anything is written), 130 on
+Ctrl-C and 143 on SIGTERM (the finished chunks stay; ``--resume`` finishes
+the sweep).
 """
 
 from __future__ import annotations
@@ -26,8 +27,20 @@ _JOINT_FLAGS = {"inertia": "plant_inertia", "design_inertia": "design_inertia",
                 "theta_0": "theta_0", "theta_f": "theta_f", "tf": "tf",
                 "friction_scale": "friction_scale"}
 
+#: Flags that are fields of the spec (SweepSpec) of the same name.
+_SPEC_FLAGS = ("loop", "robot", "controller", "samples", "seed", "engine", "steps",
+               "tolerance", "max_steps", "max_wall_time")
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
+    from decoupled.stepping import DEFAULT_MAX_WALL_TIME
+    from decoupled.sweep.spec import (
+        DEFAULT_FIRST_STEPS,
+        DEFAULT_MAX_STEPS,
+        DEFAULT_TOLERANCE,
+        FIRST_STEPS,
+    )
+
     parser = subparsers.add_parser(
         "sweep", help="many runs (grids, Monte Carlo) of the joint loop or the arm into a "
         "Parquet table",
@@ -49,7 +62,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="finish the sweep in --out, skipping the chunks on disk")
     run.add_argument("--chunk-size", type=int, metavar="N",
-                     help="runs per chunk (a task, and a file of results)")
+                     help="runs per chunk (a task, and a file of results; default: for the "
+                     "batched engine the runs split evenly over the workers, 16 to 1024 a "
+                     "chunk; otherwise about four chunks per worker, 1 to 64 runs each)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-figures", action="store_true", help="do not draw the figures")
 
@@ -64,18 +79,40 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                        help="controllers to compare (default lqr)")
     sweep.add_argument("--vary", action="append", default=[], metavar="NAME=DIST",
                        help="a parameter and how it varies, e.g. plant_inertia=grid:0.2:1.2:11 "
-                       "(repeatable)")
+                       "(repeatable, one per parameter)")
     sweep.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                       help="a fixed parameter, e.g. payload_mass=10 (repeatable)")
-    sweep.add_argument("--samples", type=int, help="Monte Carlo samples (default 1)")
-    sweep.add_argument("--seed", type=int, help="seed of the Monte Carlo draws (default 0)")
-    sweep.add_argument("--engine", choices=("batched", "simulate"),
-                       help="joint loop: batched (default) or one simulate() per run")
-    sweep.add_argument("--steps", type=int, help="batched: first steps per run (power of 2)")
-    sweep.add_argument("--tolerance", type=float,
-                       help="batched: relative change at which doubling the steps stops "
-                       "(default 2e-4)")
-    sweep.add_argument("--max-steps", type=int, help="batched: step budget per run")
+                       help="a fixed parameter, e.g. payload_mass=10 (repeatable, one per "
+                       "parameter)")
+    sweep.add_argument("--samples", type=int, metavar="N",
+                       help="Monte Carlo samples of the random parameters (default 1; needs "
+                       "a uniform, normal or lognormal parameter)")
+    sweep.add_argument("--seed", type=int, metavar="N",
+                       help="seed of the Monte Carlo draws (default 0)")
+    sweep.add_argument("--allow-coupled", action="store_true",
+                       help="arm: run models that fail the decoupling check too (controllers "
+                       "designed for their inertias at q = 0), as validate --allow-coupled; "
+                       "also with SPEC.yaml")
+    sweep.add_argument("--max-wall-time", type=float, metavar="S",
+                       help="engine simulate and the arm: wall time a run may take before it "
+                       f"is given up, s (default {DEFAULT_MAX_WALL_TIME:g}; inf for none). "
+                       "The batched engine has no per-run wall-time budget: its runs share "
+                       "one fixed-step simulation, bounded by --max-steps")
+    batched = parser.add_argument_group("the joint loop's engines")
+    batched.add_argument("--engine", choices=("batched", "simulate"),
+                         help="batched (default): a chunk's runs in one fixed-step Drake "
+                         "simulation, steps doubled until converged; simulate: one "
+                         "simulate() per run (error control)")
+    first = ", ".join(f"{name} {n}" for name, n in FIRST_STEPS.items())
+    batched.add_argument("--steps", type=int, metavar="N",
+                         help="batched: first steps per run, a power of two (default per "
+                         f"controller: {first}; others {DEFAULT_FIRST_STEPS})")
+    batched.add_argument("--tolerance", type=float, metavar="R",
+                         help="batched: relative change of ISE, Joule and max torque at "
+                         f"which doubling the steps stops (default {DEFAULT_TOLERANCE:g})")
+    batched.add_argument("--max-steps", type=int, metavar="N",
+                         help="batched: most steps a run may be given, a power of two; a run "
+                         "not converged by then is reported unconverged (default "
+                         f"{DEFAULT_MAX_STEPS})")
     joint = parser.add_argument_group("fixed parameters (simulate's flags)")
     joint.add_argument("--inertia", type=float, metavar="KGM2", help="plant inertia, kg·m²")
     joint.add_argument("--design-inertia", type=float, metavar="KGM2",
@@ -107,13 +144,20 @@ def _scalar(text: str):
         return text
 
 
-_SPEC_FLAGS = ("loop", "robot", "controller", "samples", "seed", "engine", "steps",
-               "tolerance", "max_steps")
+def _option(key: str) -> str:
+    return "--" + key.replace("_", "-")
 
 
 def spec_from_args(args):
-    """The SweepSpec that the flags describe (or the file's, if given)."""
+    """(The SweepSpec that the flags describe, or the file's; what the
+    messages call its fields and parameters; the options given explicitly).
+
+    A parameter may come from one flag only: given twice (``--vary`` twice,
+    ``--inertia`` and ``--vary plant_inertia=...``, ``--set`` and ``--vary``)
+    it is refused, naming both.
+    """
     from decoupled import controllers
+    from decoupled.sweep.parameters import ALIASES
     from decoupled.sweep.spec import SweepSpec, load_spec
 
     given = [k for k in _SPEC_FLAGS if getattr(args, k, None) is not None]
@@ -124,67 +168,107 @@ def spec_from_args(args):
     if args.spec:
         if given:
             raise InputError(f"give the sweep as {args.spec} or as flags, not both (also "
-                             f"given: {', '.join('--' + g.replace('_', '-') for g in given)})")
-        return load_spec(args.spec)
+                             f"given: {', '.join(_option(g) for g in given)})")
+        spec = load_spec(args.spec)
+        if not args.allow_coupled:
+            return spec, {}, frozenset()
+        spec.allow_coupled = True
+        return spec, {"allow_coupled": "--allow-coupled"}, frozenset({"allow_coupled"})
     spec = SweepSpec()
-    for key in ("loop", "robot", "samples", "seed", "engine", "steps", "tolerance",
-                "max_steps"):
-        if getattr(args, key, None) is not None:
+    labels = {key: _option(key) for key in _SPEC_FLAGS if key != "controller"}
+    labels.update(controllers="--controller", allow_coupled="--allow-coupled")
+    for key in _SPEC_FLAGS:
+        if key != "controller" and getattr(args, key, None) is not None:
             setattr(spec, key, getattr(args, key))
     if args.controller is not None:
         spec.controllers = args.controller
+    spec.allow_coupled = args.allow_coupled
     parameters = {}
+
+    def put(name, value, label):
+        canonical = ALIASES.get(name, name)
+        if canonical in parameters:
+            raise InputError(f"{canonical}: given twice, by {labels[canonical]} and {label}; "
+                             "give each parameter once")
+        parameters[canonical] = value
+        labels[canonical] = label
+
     for flag, name in _JOINT_FLAGS.items():
         if getattr(args, flag, None) is not None:
-            parameters[name] = getattr(args, flag)
+            put(name, getattr(args, flag), _option(flag))
     for key, (_, flag) in controllers.all_flags().items():
         value = getattr(args, key, None)
         if value is None:
             continue
         values = value if isinstance(value, list) else [value]
-        names = [key] if len(flag.fields) == 1 else list(flag.fields)
-        parameters.update(zip(names, values, strict=True))
-    for text in args.set:
-        name, value = _pair(text, "--set")
-        parameters[name] = _scalar(value)
-    for text in args.vary:
-        name, value = _pair(text, "--vary")
-        parameters[name] = _scalar(value)
+        if len(flag.fields) == 1:
+            put(key, values[0], flag.option)
+        else:
+            for field, v in zip(flag.fields, values, strict=True):
+                put(field, v, f"{flag.option} ({field})")
+    for option, texts in (("--set", args.set), ("--vary", args.vary)):
+        for text in texts:
+            name, value = _pair(text, option)
+            put(name, _scalar(value), f"{option} {name}")
     spec.parameters = parameters
-    return spec
+    explicit = frozenset(k for k in _SPEC_FLAGS if getattr(args, k, None) is not None)
+    if args.allow_coupled:
+        explicit |= {"allow_coupled"}
+    return spec, labels, explicit
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+def _runs(n: int) -> str:
+    return f"{n} run{'' if n == 1 else 's'}"
+
+
+def summary(outcome, *, scheduler: bool) -> str:
+    """The line the command prints when the sweep is complete."""
+    counts = ", ".join(f"{n} {status}" for status, n in sorted(outcome.statuses.items()))
+    table = f"{_runs(outcome.runs)} ({counts})"
+    if outcome.ran == 0:
+        return f"nothing left to run: {table} already in {outcome.folder} -> {outcome.results}"
+    where = "on the Dask cluster" if scheduler else \
+        f"on {outcome.workers} worker{'' if outcome.workers == 1 else 's'}"
+    rate = f"{outcome.ran / outcome.wall_time if outcome.wall_time > 0 else math.inf:.3g}"
+    rate += " run/s" if rate == "1" else " runs/s"
+    timing = f"in {outcome.wall_time:.1f} s {where} ({rate})"
+    if outcome.ran == outcome.runs:
+        return f"{table} {timing} -> {outcome.results}"
+    kept = outcome.runs - outcome.ran
+    return (f"{table}: {outcome.ran} ran now {timing}, {kept} {'was' if kept == 1 else 'were'} "
+            f"on disk already -> {outcome.results}")
 
 
 def run(args) -> int:
-    from decoupled.sweep.runner import run_sweep
+    from decoupled.cli import Terminated, one_line
+    from decoupled.sweep.runner import MANIFEST, run_sweep
     from decoupled.sweep.spec import check_spec
 
-    checked = check_spec(spec_from_args(args))
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    spec, labels, explicit = spec_from_args(args)
+    checked = check_spec(spec, labels, explicit)
     try:
         outcome = run_sweep(checked, args.out, workers=args.workers, scheduler=args.scheduler,
                             resume=args.resume, chunk_size=args.chunk_size,
                             progress=not args.no_progress)
-    except KeyboardInterrupt:
-        print(f"decoupled sweep: interrupted; the finished chunks are in {args.out}; rerun "
-              "with --resume to complete the sweep", file=sys.stderr)
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    except (KeyboardInterrupt, Terminated) as e:
+        # The CLI's words and statuses for Ctrl-C and SIGTERM, on one line with
+        # what is left and how to finish.
+        terminated = isinstance(e, Terminated)
+        word = "terminated" if terminated else "interrupted"
+        line = f"decoupled sweep: {word}"
+        from pathlib import Path
+
+        if (Path(args.out) / MANIFEST).is_file():
+            line += (f"; the finished chunks are in {args.out}: rerun with --resume to "
+                     "finish the sweep")
+        print(one_line(line), file=sys.stderr)
+        return 128 + (signal.SIGTERM if terminated else signal.SIGINT)
     figures = []
     if not args.no_figures:
         from decoupled.sweep.figures import draw_figures
 
         figures = draw_figures(outcome.folder)
-    counts = ", ".join(f"{n} {status}" for status, n in sorted(outcome.statuses.items()))
-    where = "on the Dask cluster" if args.scheduler else \
-        f"on {outcome.workers} worker{'s' if outcome.workers != 1 else ''}"
-    rate = outcome.ran / outcome.wall_time if outcome.wall_time > 0 else math.inf
-    print(f"{outcome.runs} runs ({counts}); {outcome.ran} run now in "
-          f"{outcome.wall_time:.1f} s {where} ({rate:.0f} runs/s) -> {outcome.results}")
+    print(summary(outcome, scheduler=args.scheduler is not None))
     for path in figures:
         print(f"  figure {path}")
     return 0

@@ -22,6 +22,7 @@ from decoupled import controllers
 from decoupled.errors import DecoupledError, InputError
 from decoupled.scenarios import arm as paper_arm
 from decoupled.scenarios import robot as bundled_robot
+from decoupled.stepping import DEFAULT_MAX_WALL_TIME
 from decoupled.sweep import parameters as registry
 
 PAYLOAD_DEFAULTS = {"payload_mass": 0.0, "payload_x": 0.0, "payload_y": 0.0,
@@ -91,8 +92,10 @@ def resolve(row: dict, robot: str) -> dict:
     return values
 
 
-def run_arm(values: dict, controller: str, robot: str) -> dict:
-    """One arm run: per-actuator metrics (lists), status and reason."""
+def run_arm(values: dict, controller: str, robot: str, *,
+            max_wall_time: float = DEFAULT_MAX_WALL_TIME) -> dict:
+    """One arm run (validate's step budget, and ``max_wall_time`` s):
+    per-actuator metrics (lists), status and reason."""
     import dataclasses
 
     from decoupled.errors import SimulationError
@@ -121,7 +124,7 @@ def run_arm(values: dict, controller: str, robot: str) -> dict:
                                     design_inertias=nominal_inertias(values["model"]))
         friction = friction_parameters(values["friction_scale"], len(reference.names))
         loop = build_arm_loop(model, design, reference, friction=friction)
-        result = simulate_arm(loop=loop)
+        result = simulate_arm(loop=loop, max_wall_time=max_wall_time)
     except SimulationError as e:
         return {"status": "diverged" if "diverged" in str(e) else "failed", "reason": str(e),
                 "wall_time": time.perf_counter() - start}
@@ -135,15 +138,25 @@ def run_arm(values: dict, controller: str, robot: str) -> dict:
             "warnings": list(result.warnings)}
 
 
-def run_rows(rows: list[dict], *, robot: str) -> list[dict]:
+#: The warning of a run on a model that fails the decoupling check.
+COUPLED_WARNING = ("the model is not dynamically decoupled: the controllers are designed "
+                   "for its inertias at q = 0")
+
+
+def run_rows(rows: list[dict], *, robot: str, max_wall_time: float = DEFAULT_MAX_WALL_TIME,
+             coupled=()) -> list[dict]:
     """The result rows of design ``rows`` of an arm sweep: per-actuator
     columns ``ise_1`` … (1-based, the actuator map's order), and their
-    totals ``ise`` and ``joule`` (sums) and ``max_torque`` (the largest)."""
+    totals ``ise`` and ``joule`` (sums) and ``max_torque`` (the largest).
+    A run of a model in ``coupled`` (run although it fails the decoupling
+    check) says so in its ``warnings``."""
     out = []
     for row in rows:
         base = {k: row[k] for k in ("run", "controller", "point", "sample")}
         values = resolve(row, robot)
-        result = run_arm(values, row["controller"], robot)
+        result = run_arm(values, row["controller"], robot, max_wall_time=max_wall_time)
+        if result["status"] == "ok" and values["model"] in coupled:
+            result["warnings"] = [COUPLED_WARNING, *result["warnings"]]
         record = {**base, **values, "engine": "arm", "status": result["status"],
                   "reason": result["reason"], "wall_time": result["wall_time"]}
         if result["status"] == "ok":

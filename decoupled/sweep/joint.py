@@ -28,16 +28,12 @@ from decoupled.errors import InputError, SimulationError
 from decoupled.scenarios import arm as paper_arm
 from decoupled.scenarios import paper_ise_step
 from decoupled.scenarios import robot as bundled_robot
+from decoupled.stepping import DEFAULT_MAX_WALL_TIME
 from decoupled.sweep import parameters as registry
 from decoupled.sweep.batch.engine import JointRun, simulate_batch
+from decoupled.sweep.spec import DEFAULT_FIRST_STEPS, FIRST_STEPS
 from decoupled.systems.friction import friction_from_scale
 from decoupled.trajectory import BangBangProfile
-
-#: The first step count per run (steps over tf) of each controller: where
-#: the paper's joints, 0.3–0.7 kg·m² with the paper's friction, come within
-#: the default tolerance after one doubling. Other controllers start at 2048.
-FIRST_STEPS = {"lead": 4096, "lqr": 2048, "mrac": 1024, "twisting": 8192, "pid": 2048}
-DEFAULT_FIRST_STEPS = 2048
 
 #: The relative differences' floor, as a fraction of each metric's natural
 #: scale (an rms error of RESOLUTION × the travel for ISE, a torque of
@@ -160,15 +156,18 @@ def run_batched(runs: list[JointRun], *, first_steps: int, tolerance: float,
     return out
 
 
-def run_simulate(run: JointRun, paper_step: float) -> dict:
-    """One run through :func:`decoupled.simulation.simulate`."""
+def run_simulate(run: JointRun, paper_step: float, *,
+                 max_wall_time: float = DEFAULT_MAX_WALL_TIME) -> dict:
+    """One run through :func:`decoupled.simulation.simulate` (its step
+    budget, and ``max_wall_time`` s)."""
     from decoupled.simulation import simulate
 
     start = time.perf_counter()
     try:
         result = simulate(controller=run.controller, plant_inertia=run.plant_inertia,
                           design_inertia=run.design_inertia, profile=run.profile,
-                          friction=run.friction, paper_step=paper_step)
+                          friction=run.friction, paper_step=paper_step,
+                          max_wall_time=max_wall_time)
     except SimulationError as e:
         return {"ise": math.nan, "joule": math.nan, "max_torque": math.nan,
                 "final_error": math.nan, "steps": 0, "step_error": math.nan,
@@ -181,8 +180,10 @@ def run_simulate(run: JointRun, paper_step: float) -> dict:
 
 
 def run_rows(rows: list[dict], *, robot: str, engine: str, steps: int, tolerance: float,
-             max_steps: int) -> list[dict]:
-    """The result rows of design ``rows`` of a joint-loop sweep."""
+             max_steps: int, max_wall_time: float = DEFAULT_MAX_WALL_TIME) -> list[dict]:
+    """The result rows of design ``rows`` of a joint-loop sweep (``steps``,
+    ``tolerance``, ``max_steps``: the batched engine; ``max_wall_time``:
+    engine simulate)."""
     results: list[dict | None] = [None] * len(rows)
     groups: dict[str, list] = {}
     checked: set = set()
@@ -197,7 +198,8 @@ def run_rows(rows: list[dict], *, robot: str, engine: str, steps: int, tolerance
             continue
         base.update(values, paper_step=paper_step, engine=engine)
         if engine == "simulate":
-            results[i] = {**base, **run_simulate(run, paper_step)}
+            results[i] = {**base, **run_simulate(run, paper_step,
+                                                 max_wall_time=max_wall_time)}
         else:
             groups.setdefault(row["controller"], []).append((i, base, run))
     for name, members in groups.items():

@@ -49,30 +49,53 @@ class Parameter:
     def text(self) -> bool:
         return self.domain == "text"
 
-    def check_value(self, value) -> None:
+    def check_value(self, value, label: str | None = None) -> None:
         """InputError unless ``value`` is in the domain (a word for a text
-        parameter, else a finite number; sign for positive/nonnegative)."""
+        parameter, else a finite number; sign for positive/nonnegative).
+        ``label`` names it in the message (default: its name; the command
+        line passes the flag, e.g. "--tf")."""
+        label = label or self.name
         if self.text:
             if not isinstance(value, str):
-                raise InputError(f"{self.name} takes a word, got {value!r}")
+                raise InputError(f"{label} takes a word, got {value!r}")
             return
         if isinstance(value, (str, bool)) or not isinstance(value, (int, float)) \
                 or not math.isfinite(value):
-            raise InputError(f"{self.name} takes a finite number, got {value!r}")
-        self.check_bounds(value, value, f"{value:g}")
+            raise InputError(f"{label} takes a finite number, got {value!r}")
+        if not self._allows(value):
+            raise InputError(f"{label} must be {self._wanted()}, got "
+                             f"{self._with_unit(value)}")
 
-    def check_bounds(self, low: float, high: float, what: str) -> None:
-        """InputError if [low, high] leaves the domain; ``what`` names the values."""
-        if self.domain == "positive" and not low > 0:
-            raise InputError(f"{self.name}: {what} can be <= 0, but {self.name} must be "
-                             f"positive{_truncate_hint(low)}")
-        if self.domain == "nonnegative" and not low >= 0:
-            raise InputError(f"{self.name}: {what} can be negative, but {self.name} must "
-                             f"be >= 0{_truncate_hint(low)}")
+    def check_distribution(self, distribution, label: str | None = None) -> None:
+        """InputError if ``distribution`` (a numeric one) can give a value
+        outside the domain: a random one that can draw it, a grid or a list
+        of values that holds it."""
+        label = label or self.name
+        low, _ = distribution.support()
+        if self._allows(low):
+            return
+        text = distribution.text()
+        if not distribution.random:
+            raise InputError(f"{label}: {text} includes {self._with_unit(low)}, but "
+                             f"{self.name} must be {self._wanted()}")
+        if low == -math.inf:
+            raise InputError(f"{label}: {text} is unbounded below, but {self.name} must be "
+                             f"{self._wanted()} (truncate it: normal:MEAN:SD:LO:HI)")
+        raise InputError(f"{label}: {text} can draw values down to {self._with_unit(low)}, "
+                         f"but {self.name} must be {self._wanted()}")
 
+    def _allows(self, value: float) -> bool:
+        if self.domain == "positive":
+            return value > 0
+        if self.domain == "nonnegative":
+            return value >= 0
+        return True
 
-def _truncate_hint(low: float) -> str:
-    return " (truncate it: normal:MEAN:SD:LO:HI)" if low == -math.inf else ""
+    def _wanted(self) -> str:
+        return "positive" if self.domain == "positive" else ">= 0"
+
+    def _with_unit(self, value: float) -> str:
+        return f"{value:g} {self.unit}" if self.unit else f"{value:g}"
 
 
 _LOOP_PARAMETERS = (

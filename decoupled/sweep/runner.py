@@ -15,6 +15,11 @@ records what the folder holds (the checked spec, the columns, the chunk
 size), so that a resumed sweep must be the same sweep; ``DIR/spec.yaml``
 is the spec, runnable as is.
 
+Everything is checked — the options, the folder, the resumed sweep, the
+connection to the Dask scheduler — before anything is written; and if the
+sweep fails or is interrupted before its first chunk is on disk, what it
+wrote is removed again (no folder, or the folder as it was).
+
 Results depend on neither the chunk size nor the number of workers nor the
 engine (local or Dask): each run's numbers are a function of its own
 parameters (see :mod:`decoupled.sweep.joint`).
@@ -36,7 +41,7 @@ from collections import Counter
 from pathlib import Path
 
 from decoupled.errors import InputError
-from decoupled.fileio import atomic_path, make_folder, write_text
+from decoupled.fileio import atomic_path, make_folder, remove_partial_files, write_text
 from decoupled.sweep import table as results_table
 from decoupled.sweep.design import SweepDesign
 from decoupled.sweep.spec import CheckedSpec
@@ -108,17 +113,30 @@ def _identity(checked: CheckedSpec, column_types, total: int) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
+def _settings(checked: CheckedSpec) -> dict:
+    """What every task of ``checked`` carries besides its rows."""
+    spec = checked.spec
+    if checked.loop == "arm":
+        return {"loop": "arm", "robot": checked.robot, "max_wall_time": spec.max_wall_time,
+                "coupled": list(checked.coupled)}
+    return {"loop": "joint", "robot": checked.robot, "engine": spec.engine,
+            "steps": spec.steps, "tolerance": spec.tolerance, "max_steps": spec.max_steps,
+            "max_wall_time": spec.max_wall_time}
+
+
 def execute_chunk(task: dict) -> list[dict]:
     """A chunk's result rows (what a worker runs; plain data in and out)."""
     if task["loop"] == "arm":
         from decoupled.sweep.arm import run_rows as run_arm_rows
 
-        return run_arm_rows(task["rows"], robot=task["robot"])
+        return run_arm_rows(task["rows"], robot=task["robot"],
+                            max_wall_time=task["max_wall_time"],
+                            coupled=frozenset(task["coupled"]))
     from decoupled.sweep.joint import run_rows
 
     return run_rows(task["rows"], robot=task["robot"], engine=task["engine"],
                     steps=task["steps"], tolerance=task["tolerance"],
-                    max_steps=task["max_steps"])
+                    max_steps=task["max_steps"], max_wall_time=task["max_wall_time"])
 
 
 def _chunk_path(folder: Path, k: int) -> Path:
@@ -136,37 +154,69 @@ def _chunk_done(path: Path, rows: int) -> bool:
         return False
 
 
-def _prepare(folder: Path, checked: CheckedSpec, identity: str, total: int,
-             chunk_size: int | None, workers: int, resume: bool) -> int:
-    """Checks or writes the manifest; returns the chunk size."""
+def _stored_chunk_size(folder: Path, identity: str, chunk_size: int | None,
+                       resume: bool) -> int | None:
+    """The chunk size of the sweep already in ``folder`` (None: there is
+    none), after checking that it may be resumed; writes nothing."""
+    if _exists(folder) and not folder.is_dir():
+        raise InputError(f"--out {folder}: not a folder")
     manifest_path = folder / MANIFEST
-    if manifest_path.exists():
-        if not resume:
-            raise InputError(f"{folder} already holds a sweep; pass --resume to finish it, "
-                             "or choose another --out")
-        try:
-            manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as e:
-            raise InputError(f"cannot read {manifest_path}: {e}") from None
-        if manifest.get("identity") != identity:
-            raise InputError(f"--resume: {folder} holds a different sweep (its spec, columns "
-                             "or number of runs differ); choose another --out")
-        stored = int(manifest["chunk_size"])
-        if chunk_size is not None and chunk_size != stored:
-            raise InputError(f"--chunk-size: the sweep in {folder} was cut into chunks of "
-                             f"{stored} runs; resume it with the same (or no) --chunk-size")
-        return stored
-    if chunk_size is None:
-        chunk_size = default_chunk_size(checked, total, workers)
-    if chunk_size < 1:
-        raise InputError(f"--chunk-size must be at least 1, got {chunk_size}")
-    from pydrake.common.yaml import yaml_dump_typed
+    if not _exists(manifest_path):
+        return None
+    if not resume:
+        raise InputError(f"{folder} already holds a sweep; pass --resume to finish it, "
+                         "or choose another --out")
+    try:
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise InputError(f"cannot read {manifest_path}: {e}") from None
+    if not isinstance(manifest, dict) or manifest.get("identity") != identity:
+        raise InputError(f"--resume: {folder} holds a different sweep (its spec, columns "
+                         "or number of runs differ); choose another --out")
+    stored = int(manifest["chunk_size"])
+    if chunk_size is not None and chunk_size != stored:
+        raise InputError(f"--chunk-size: the sweep in {folder} was cut into chunks of "
+                         f"{stored} runs; resume it with the same (or no) --chunk-size")
+    return stored
 
-    write_text(folder / SPEC, yaml_dump_typed(checked.spec))
-    write_text(manifest_path, json.dumps({
-        "format": FORMAT, "identity": identity, "runs": total, "chunk_size": chunk_size,
-        "spec": checked.describe()}, indent=2, default=str) + "\n")
-    return chunk_size
+
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError as e:  # e.g. a name too long for the file system
+        raise InputError(f"--out {path}: {e.strerror or e}") from None
+
+
+class _Written:
+    """What a sweep has created in its folder, removed again (files, then the
+    folders it made, innermost first) if it fails before its first chunk."""
+
+    def __init__(self):
+        self.files: list[Path] = []
+        self.folders: list[Path] = []
+        self.first_chunk = False
+
+    def folder(self, path: Path) -> Path:
+        missing = []
+        for parent in (path, *path.parents):
+            if _exists(parent):
+                break
+            missing.append(parent)
+        path = make_folder(path)
+        self.folders[:0] = missing  # the latest and innermost first
+        return path
+
+    def undo(self):
+        if self.first_chunk:
+            return
+        for path in self.files:
+            with contextlib.suppress(OSError):
+                path.unlink()
+        for path in self.folders:
+            if path.is_dir():
+                remove_partial_files(path)
+            with contextlib.suppress(OSError):
+                path.rmdir()
 
 
 def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
@@ -186,58 +236,83 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
         connect_timeout: seconds to wait for the Dask scheduler.
 
     Raises:
-        InputError: a folder that cannot be written, holds another sweep, or
-            a sweep without ``resume``.
+        InputError: bad workers or chunk size, a scheduler that cannot be
+            reached, a folder that cannot be written, holds another sweep,
+            or a sweep without ``resume`` — each before anything is written.
     """
     start = time.perf_counter()
-    folder = make_folder(folder)
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
+    if not str(folder).strip():
+        raise InputError("--out: the output folder is empty")
+    folder = Path(folder)
+    workers = default_workers() if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers!r}")
+    if chunk_size is not None and (isinstance(chunk_size, bool)
+                                   or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise InputError(f"--chunk-size must be at least 1, got {chunk_size!r}")
+    if isinstance(scheduler, str):
+        _check_address(scheduler)
     design = SweepDesign(checked)
     total = design.total
     column_types = results_table.columns(checked, _actuators(checked))
     identity = _identity(checked, column_types, total)
-    size = _prepare(folder, checked, identity, total, chunk_size, workers, resume)
-    make_folder(folder / CHUNKS)
-    for stale in (folder / CHUNKS).glob(".chunk-*"):  # temporary files of a killed sweep
-        with contextlib.suppress(OSError):
-            stale.unlink()
-    bounds = [(k, k * size, min(total, (k + 1) * size)) for k in range(math.ceil(total / size))]
-    todo = [b for b in bounds if not _chunk_done(_chunk_path(folder, b[0]), b[2] - b[1])]
-    done_runs = total - sum(stop - begin for _, begin, stop in todo)
-    settings = {"loop": checked.loop, "robot": checked.robot, "engine": checked.spec.engine,
-                "steps": checked.spec.steps, "tolerance": checked.spec.tolerance,
-                "max_steps": checked.spec.max_steps}
+    stored = _stored_chunk_size(folder, identity, chunk_size, resume)
+    size = stored or chunk_size or default_chunk_size(checked, total, workers)
+    client, own = (_connect(scheduler, connect_timeout) if scheduler is not None
+                   else (None, False))
+    written = _Written()
+    try:
+        written.folder(folder)
+        if stored is None:
+            written.files += [folder / SPEC, folder / MANIFEST]
+            write_text(folder / SPEC, checked.to_yaml())
+            write_text(folder / MANIFEST, json.dumps({
+                "format": FORMAT, "identity": identity, "runs": total, "chunk_size": size,
+                "spec": checked.describe()}, indent=2, default=str) + "\n")
+        written.folder(folder / CHUNKS)
+        remove_partial_files(folder / CHUNKS)  # temporary files of a killed sweep
+        bounds = [(k, k * size, min(total, (k + 1) * size))
+                  for k in range(math.ceil(total / size))]
+        todo = [b for b in bounds
+                if not _chunk_done(_chunk_path(folder, b[0]), b[2] - b[1])]
+        done_runs = total - sum(stop - begin for _, begin, stop in todo)
+        settings = _settings(checked)
 
-    def tasks():
-        for k, begin, stop in todo:
-            yield k, {**settings, "rows": design.rows(begin, stop)}
+        def tasks():
+            for k, begin, stop in todo:
+                yield k, {**settings, "rows": design.rows(begin, stop)}
 
-    def write(k: int, rows: list[dict]):
-        with atomic_path(_chunk_path(folder, k)) as tmp:
+        def write(k: int, rows: list[dict]):
             import pyarrow.parquet as pq
 
-            pq.write_table(results_table.to_arrow(rows, column_types), tmp)
+            with atomic_path(_chunk_path(folder, k)) as tmp:
+                pq.write_table(results_table.to_arrow(rows, column_types), tmp)
+            written.first_chunk = True
 
-    bar = _progress_bar(total, done_runs, progress)
-    try:
-        if not todo:
-            used = 0
-        elif scheduler is not None:
-            used = _run_dask(scheduler, tasks(), write, bar, connect_timeout)
-        elif workers == 1 or len(todo) == 1:
-            used = 1
-            for k, task in tasks():
-                rows = execute_chunk(task)
-                write(k, rows)
-                bar.update(len(rows))
-        else:
-            used = min(workers, len(todo))
-            _run_pool(used, list(tasks()), write, bar)
+        bar = _progress_bar(total, done_runs, progress)
+        try:
+            if not todo:
+                used = 0
+            elif client is not None:
+                used = _run_dask(client, tasks(), write, bar)
+            elif workers == 1 or len(todo) == 1:
+                used = 1
+                for k, task in tasks():
+                    rows = execute_chunk(task)
+                    write(k, rows)
+                    bar.update(len(rows))
+            else:
+                used = min(workers, len(todo))
+                _run_pool(used, list(tasks()), write, bar)
+        finally:
+            bar.close()
+        statuses = _combine(folder, bounds, column_types)
+    except BaseException:
+        written.undo()
+        raise
     finally:
-        bar.close()
-    statuses = _combine(folder, bounds, column_types)
+        if own:
+            client.close()
     return SweepOutcome(folder=folder, runs=total, ran=total - done_runs, statuses=statuses,
                         wall_time=time.perf_counter() - start, workers=used)
 
@@ -275,30 +350,48 @@ def _run_pool(workers: int, tasks: list, write, bar):
         pool.join()
 
 
-def _run_dask(scheduler, tasks, write, bar, timeout: float) -> int:
+def _check_address(address: str):
+    """InputError unless ``address`` is a Dask scheduler address
+    (SCHEME://HOST:PORT, or HOST:PORT for tcp)."""
     try:
-        from dask.distributed import Client, as_completed
+        from distributed.comm import get_address_host_port
     except ImportError:
         raise InputError("--scheduler needs dask.distributed: pip install "
                          "'dask[distributed]'") from None
-    own = not isinstance(scheduler, Client)
     try:
-        client = Client(scheduler, timeout=timeout) if own else scheduler
+        get_address_host_port(address)
+    except ValueError as e:
+        raise InputError(f"--scheduler {address!r}: not a scheduler address ({e}); expected "
+                         "e.g. tcp://10.0.0.5:8786") from None
+
+
+def _connect(scheduler, timeout: float):
+    """(A Client of ``scheduler``, whether it is ours to close)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise InputError("--scheduler needs dask.distributed: pip install "
+                         "'dask[distributed]'") from None
+    if isinstance(scheduler, Client):
+        return scheduler, False
+    try:
+        return Client(scheduler, timeout=timeout), True
     except (OSError, TimeoutError, ValueError) as e:
         raise InputError(f"--scheduler: cannot reach a Dask scheduler at {scheduler}: "
                          f"{e}") from None
-    try:
-        futures = {}
-        for k, task in tasks:
-            futures[client.submit(execute_chunk, task, pure=False)] = k
-        for future in as_completed(futures):
-            rows = future.result()
-            write(futures[future], rows)
-            bar.update(len(rows))
-        return len(client.scheduler_info().get("workers", {}))
-    finally:
-        if own:
-            client.close()
+
+
+def _run_dask(client, tasks, write, bar) -> int:
+    from dask.distributed import as_completed
+
+    futures = {}
+    for k, task in tasks:
+        futures[client.submit(execute_chunk, task, pure=False)] = k
+    for future in as_completed(futures):
+        rows = future.result()
+        write(futures[future], rows)
+        bar.update(len(rows))
+    return len(client.scheduler_info().get("workers", {}))
 
 
 def _combine(folder: Path, bounds, column_types) -> dict:

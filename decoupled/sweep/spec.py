@@ -11,7 +11,7 @@ scenario convention::
       design_inertia: 0.4
       friction_scale: 1
       plant_inertia: !Uniform {min: 0.3, max: 0.7}    # or "uniform:0.3:0.7"
-    samples: 1000                # Monte Carlo samples (for random parameters)
+    samples: 1000                # Monte Carlo samples (only with random parameters)
     seed: 0
 
 Distributions: :mod:`decoupled.sweep.distributions`; parameter names:
@@ -19,16 +19,25 @@ Distributions: :mod:`decoupled.sweep.distributions`; parameter names:
 each other, and with the Monte Carlo samples if there are random
 parameters; every controller runs the same points and samples.
 :func:`check_spec` refuses a bad spec with an InputError that names the
-field.
+field, and refuses what would be ignored or overridden too: samples without
+a random parameter, a parameter given twice, an option that does not apply
+to the loop or engine (:func:`run_options`), a model that is not
+dynamically decoupled without ``allow_coupled``.
+
+A model given as a relative path is relative to the working directory (as
+on the command line); the checked spec holds its absolute path, so the
+``spec.yaml`` a sweep writes runs from anywhere.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the fields' types.
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 from decoupled import controllers
 from decoupled.errors import InputError
+from decoupled.stepping import DEFAULT_MAX_WALL_TIME
 from decoupled.sweep import parameters as registry
 from decoupled.sweep.distributions import (
     DISTRIBUTIONS,
@@ -49,6 +58,14 @@ ENGINES = ("batched", "simulate")
 
 DEFAULT_TOLERANCE = 2e-4
 DEFAULT_MAX_STEPS = 1 << 17
+
+#: The batched engine's first step count per run (steps over tf) for each
+#: controller: where the paper's joints, 0.3–0.7 kg·m² with the paper's
+#: friction, come within the default tolerance after one doubling. Other
+#: controllers start at DEFAULT_FIRST_STEPS.
+FIRST_STEPS = {"lead": 4096, "lqr": 2048, "mrac": 1024, "twisting": 8192, "pid": 2048}
+DEFAULT_FIRST_STEPS = 2048
+
 
 
 @dataclasses.dataclass
@@ -74,7 +91,16 @@ class SweepSpec:
         tolerance: the batched engine refines a run's steps until its
             metrics change by less than this (relative) when the steps double.
         max_steps: the most steps a run may be given before it is reported
-            as not converged.
+            as not converged (the batched engine).
+        max_wall_time: engine simulate and the arm loop: the wall-time
+            budget of each run (s; inf: none), as ``simulate
+            --max-wall-time``. The batched engine has none: its runs share
+            one fixed-step simulation, bounded by ``max_steps``.
+        allow_coupled: the arm loop: run models that fail the decoupling
+            check too, as ``validate --allow-coupled`` (the controllers are
+            designed for their inertias at q = 0). Without it such a model is
+            refused, except the original of ``robot`` (the arm its redesign
+            is compared with, as ``validate --robot`` runs it).
     """
 
     loop: str = "joint"
@@ -87,6 +113,22 @@ class SweepSpec:
     steps: int = 0
     tolerance: float = DEFAULT_TOLERANCE
     max_steps: int = DEFAULT_MAX_STEPS
+    max_wall_time: float = DEFAULT_MAX_WALL_TIME
+    allow_coupled: bool = False
+
+
+#: The options after ``seed``; which apply depends on the loop and engine.
+OPTIONS = ("engine", "steps", "tolerance", "max_steps", "max_wall_time", "allow_coupled")
+
+
+def run_options(spec: SweepSpec) -> tuple[str, ...]:
+    """The options (of :data:`OPTIONS`) that apply to ``spec``'s loop and
+    engine: the others must keep their defaults and are not written."""
+    if spec.loop == "arm":
+        return ("max_wall_time", "allow_coupled")
+    if spec.engine == "simulate":
+        return ("engine", "max_wall_time")
+    return ("engine", "steps", "tolerance", "max_steps")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,6 +175,8 @@ class CheckedSpec:
     robot: str
     controllers: tuple[str, ...]
     axes: tuple[Axis, ...]
+    #: The arm models run although they fail the decoupling check.
+    coupled: tuple[str, ...] = ()
 
     @property
     def loop(self) -> str:
@@ -152,9 +196,19 @@ class CheckedSpec:
     def describe(self) -> dict:
         return {"loop": self.loop, "robot": self.robot, "controllers": list(self.controllers),
                 "parameters": {a.name: a.describe() for a in self.axes},
-                "samples": self.samples, "seed": self.spec.seed, "engine": self.spec.engine,
-                "steps": self.spec.steps, "tolerance": self.spec.tolerance,
-                "max_steps": self.spec.max_steps}
+                "samples": self.samples, "seed": self.spec.seed,
+                **{k: getattr(self.spec, k) for k in run_options(self.spec)}}
+
+    def to_yaml(self) -> str:
+        """The spec as YAML that :func:`load_spec` reads back to the same
+        sweep: the options that apply only (and ``steps`` only when set)."""
+        from pydrake.common.yaml import yaml_dump_typed
+
+        text = yaml_dump_typed(self.spec)
+        keep = set(run_options(self.spec)) - ({"steps"} if not self.spec.steps else set())
+        dropped = tuple(f"{k}:" for k in OPTIONS if k not in keep)
+        return "".join(line for line in text.splitlines(keepends=True)
+                       if not line.startswith(dropped))  # each a one-line scalar
 
 
 def load_spec(path) -> SweepSpec:
@@ -175,6 +229,9 @@ def load_spec(path) -> SweepSpec:
         raise InputError(f"{path}: {_yaml_message(e)}") from None
     if spec is None or not isinstance(spec, SweepSpec):
         raise InputError(f"{path}: not a sweep spec (expected a YAML mapping)")
+    twice = _repeated_key(text)
+    if twice is not None:  # the loader would keep the last one silently
+        raise InputError(f"{path}: {twice} is given twice")
     single = _scalar_controllers(text)
     if single is not None:  # the loader would read "controllers: lqr" as ['l', 'q', 'r']
         spec.controllers = [name.strip() for name in single.split(",") if name.strip()]
@@ -195,6 +252,33 @@ def _scalar_controllers(text: str) -> str | None:
     return None
 
 
+def _repeated_key(text: str) -> str | None:
+    """A key given twice at the top level or under ``parameters`` (as
+    "parameters: plant_inertia"), else None."""
+    import yaml
+
+    def repeated(node):
+        seen = set()
+        for key, _ in node.value:
+            if isinstance(key, yaml.ScalarNode):
+                if key.value in seen:
+                    return key.value
+                seen.add(key.value)
+        return None
+
+    root = yaml.compose(text)
+    if not isinstance(root, yaml.MappingNode):
+        return None
+    if (key := repeated(root)) is not None:
+        return key
+    for key, value in root.value:
+        if key.value == "parameters" and isinstance(value, yaml.MappingNode):
+            name = repeated(value)
+            if name is not None:
+                return f"parameters: {name}"
+    return None
+
+
 def _yaml_message(error: Exception) -> str:
     text = " ".join(str(error).split())
     if "did not match any of the allowed type options" in text:
@@ -207,40 +291,54 @@ def _yaml_message(error: Exception) -> str:
     return text
 
 
-def check_spec(spec: SweepSpec) -> CheckedSpec:
-    """``spec`` resolved and checked; InputError naming the first bad field."""
+def check_spec(spec: SweepSpec, labels: dict | None = None,
+               given=frozenset()) -> CheckedSpec:
+    """``spec`` resolved and checked; InputError naming the first bad field.
+
+    ``labels`` maps a field or parameter name to what the message should
+    call it instead (the command line passes its flags: ``"tf": "--tf"``);
+    ``given`` names the options given explicitly, refused if they do not
+    apply even at their default value.
+    """
     from decoupled.scenarios import robot as bundled_robot
 
+    labels = labels or {}
+
+    def label(name):
+        return labels.get(name, name)
+
     if spec.loop not in registry.LOOPS:
-        raise InputError(f"loop: unknown loop {spec.loop!r}; choose one of "
+        raise InputError(f"{label('loop')}: unknown loop {spec.loop!r}; choose one of "
                          + ", ".join(registry.LOOPS))
     robot = bundled_robot(spec.robot).name
     names = list(spec.controllers) if isinstance(spec.controllers, list) else []
     if not names:
-        raise InputError("controllers: name at least one controller; choose from "
+        raise InputError(f"{label('controllers')}: name at least one controller; choose from "
                          + ", ".join(controllers.CONTROLLERS))
     resolved = []
     for name in names:
         try:
             resolved.append(controllers.spec(name).name)
         except InputError as e:
-            raise InputError(f"controllers: {e}") from None
+            raise InputError(f"{label('controllers')}: {e}") from None
     if len(set(resolved)) != len(resolved):
-        raise InputError("controllers: a controller is named twice")
+        raise InputError(f"{label('controllers')}: a controller is named twice")
     if spec.engine not in ENGINES:
-        raise InputError(f"engine: unknown engine {spec.engine!r}; choose one of "
+        raise InputError(f"{label('engine')}: unknown engine {spec.engine!r}; choose one of "
                          + ", ".join(ENGINES))
     if spec.loop == "joint" and spec.engine == "batched":
         for name in resolved:
             if type(controllers.spec(name)).batched is controllers.ControllerSpec.batched:
-                raise InputError(f"controllers: the {name} controller has no batched law; "
-                                 "sweep it with engine: simulate (--engine simulate)")
-    _check_counts(spec)
+                raise InputError(f"{label('controllers')}: the {name} controller has no "
+                                 "batched law; sweep it with engine: simulate (--engine "
+                                 "simulate)")
+    _check_counts(spec, label)
+    _check_options(spec, label, given)
     axes = []
     for key, value in spec.parameters.items():
-        axis = _axis(key, value, spec.loop)
+        axis = _axis(key, value, spec.loop, label(key))
         if axis.parameter.controller and axis.parameter.controller not in resolved:
-            raise InputError(f"{axis.name}: a parameter of the {axis.parameter.controller} "
+            raise InputError(f"{label(key)}: a parameter of the {axis.parameter.controller} "
                              f"controller, which is not among the controllers "
                              f"({', '.join(resolved)})")
         if any(a.name == axis.name for a in axes):
@@ -249,71 +347,130 @@ def check_spec(spec: SweepSpec) -> CheckedSpec:
     names_given = {a.name for a in axes}
     if {"plant_inertia", "inertia_ratio"} <= names_given:
         raise InputError("inertia_ratio: give plant_inertia or inertia_ratio, not both")
-    if any(a.random for a in axes) and spec.samples < 1:
-        raise InputError(f"samples: random parameters need samples >= 1, got {spec.samples}")
+    if spec.samples != 1 and not any(a.random for a in axes):
+        raise InputError(f"{label('samples')}: {spec.samples} Monte Carlo samples need a "
+                         "random parameter (uniform, normal or lognormal); grids and value "
+                         "lists run each point once, and a run with the same parameters "
+                         "gives the same numbers")
+    coupled = ()
     if spec.loop == "arm":
-        _check_models(axes, robot)
+        axes, coupled = _check_models(axes, robot, spec.allow_coupled, label("model"))
     normalized = dataclasses.replace(
         spec, robot=robot, controllers=list(resolved),
         parameters={a.name: a.value if a.distribution is None else a.distribution
                     for a in axes})
     return CheckedSpec(spec=normalized, robot=robot, controllers=tuple(resolved),
-                       axes=tuple(axes))
+                       axes=tuple(axes), coupled=coupled)
 
 
-def _check_counts(spec: SweepSpec):
+def _check_counts(spec: SweepSpec, label):
     def whole(name, value, low):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise InputError(f"{name}: must be a whole number >= {low}, got {value!r}")
+            raise InputError(f"{label(name)}: must be a whole number >= {low}, got {value!r}")
 
-    whole("samples", spec.samples, 0)
+    whole("samples", spec.samples, 1)
     whole("seed", spec.seed, 0)
     whole("steps", spec.steps, 0)
     whole("max_steps", spec.max_steps, 2)
     for name in ("steps", "max_steps"):
         value = getattr(spec, name)
         if value and value & (value - 1):
-            raise InputError(f"{name}: must be a power of two (so that steps land on tf/2), "
-                             f"got {value}")
+            raise InputError(f"{label(name)}: must be a power of two (so that steps land on "
+                             f"tf/2), got {value}")
     if spec.steps > spec.max_steps:
-        raise InputError(f"steps: {spec.steps} is above max_steps {spec.max_steps}")
+        raise InputError(f"{label('steps')}: {spec.steps} is above {label('max_steps')} "
+                         f"{spec.max_steps}")
     if not (isinstance(spec.tolerance, (int, float)) and math.isfinite(spec.tolerance)
             and 0 < spec.tolerance < 1):
-        raise InputError(f"tolerance: must be in (0, 1), got {spec.tolerance!r}")
+        raise InputError(f"{label('tolerance')}: must be in (0, 1), got {spec.tolerance!r}")
+    wall = spec.max_wall_time
+    if isinstance(wall, bool) or not isinstance(wall, (int, float)) or not wall > 0:
+        raise InputError(f"{label('max_wall_time')}: must be a positive number of seconds "
+                         f"(inf: no budget), got {wall!r}")
+    if not isinstance(spec.allow_coupled, bool):
+        raise InputError(f"{label('allow_coupled')}: must be true or false, got "
+                         f"{spec.allow_coupled!r}")
 
 
-def _axis(key: str, value, loop: str) -> Axis:
+def _check_options(spec: SweepSpec, label, given):
+    """An option that does not apply to the loop or engine must keep its
+    default (it would be ignored)."""
+    defaults = SweepSpec()
+    applies = run_options(spec)
+    engine = ("the arm loop" if spec.loop == "arm" else
+              "engine simulate" if spec.engine == "simulate" else "the batched engine")
+    why = {"engine": "the arm loop has one engine, validate's multibody simulation",
+           "steps": "only the batched engine has fixed steps; the others control the error",
+           "tolerance": "only the batched engine refines its steps",
+           "max_steps": "only the batched engine has a budget of fixed steps",
+           "max_wall_time": "its runs share one fixed-step simulation, bounded by "
+                            f"{label('max_steps')}; engine simulate and the arm loop have "
+                            "a per-run wall-time budget",
+           "allow_coupled": "the joint loop has no multibody model to check"}
+    for name in OPTIONS:
+        if name not in applies and (name in given
+                                    or getattr(spec, name) != getattr(defaults, name)):
+            where = "the joint loop" if name == "allow_coupled" else engine
+            raise InputError(f"{label(name)} does not apply to {where}: {why[name]}")
+
+
+def _axis(key: str, value, loop: str, label: str) -> Axis:
     p = registry.parameter(key, loop)
     if isinstance(value, str) and (looks_like_distribution(value)
                                    or (not p.text and ":" in value)):
-        value = parse_distribution(value, p.name)
+        value = parse_distribution(value, label)
     if isinstance(value, DISTRIBUTIONS):
-        value.check(p.name)
+        value.check(label)
         if p.text != isinstance(value, Choices):
             kind = "words" if p.text else "numbers"
-            raise InputError(f"{p.name}: takes {kind}, got {value.text()}")
+            raise InputError(f"{label}: takes {kind}, got {value.text()}")
         if not p.text:
-            low, high = value.support()
-            p.check_bounds(low, high, value.text())
+            p.check_distribution(value, label)
         if isinstance(value, (Values, Choices)) and len(value.values) == 1:
             return Axis(p, value=value.points()[0])  # one value is a fixed value
         return Axis(p, distribution=value)
     if isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
-    p.check_value(value)
+    p.check_value(value, label)
     return Axis(p, value=value)
 
 
-def _check_models(axes, robot: str):
-    """Every model of an arm sweep must exist (it is loaded only when run)."""
-    from decoupled.models.loading import resolve_path
+def _check_models(axes, robot: str, allow_coupled: bool, label: str):
+    """(The axes with each model file as an absolute path, the models that
+    fail the decoupling check but are run). Every model of an arm sweep must
+    load, and be dynamically decoupled unless ``allow_coupled`` or it is
+    the robot's original: validate's rule and its refusal
+    (:func:`decoupled.validation.arm_loop.not_decoupled_error`)."""
+    from decoupled.decoupling import check_decoupling
+    from decoupled.models.bundled import BUNDLED_MODELS
+    from decoupled.models.loading import load_model, resolve_path
     from decoupled.scenarios import robot as bundled_robot
+    from decoupled.validation.arm_loop import not_decoupled_error
+    from decoupled.validation.compare import DEFAULT_CHECK_SAMPLES
 
     axis = next((a for a in axes if a.name == "model"), None)
     models = ([bundled_robot(robot).decoupled] if axis is None else
               [axis.value] if axis.distribution is None else axis.distribution.points())
+    absolute = {}
+    coupled = []
     for model in models:
         try:
-            resolve_path(model)
+            path = resolve_path(model)
+            absolute[model] = model if model in BUNDLED_MODELS else os.path.abspath(path)
+            loaded = load_model(absolute[model])
+            report = check_decoupling(loaded.plant, loaded.actuator_map,
+                                      samples=DEFAULT_CHECK_SAMPLES)
         except InputError as e:
-            raise InputError(f"model: {e}") from None
+            raise InputError(f"{label}: {e}") from None
+        if not report.decoupled:
+            if not allow_coupled and model != bundled_robot(robot).original:
+                raise not_decoupled_error(loaded, report)
+            coupled.append(absolute[model])
+    if axis is not None:
+        if axis.distribution is None:
+            axis = dataclasses.replace(axis, value=absolute[axis.value])
+        else:
+            axis = dataclasses.replace(axis, distribution=Choices(
+                values=[absolute[m] for m in axis.distribution.points()]))
+        axes = [axis if a.name == "model" else a for a in axes]
+    return axes, tuple(coupled)
