@@ -73,7 +73,7 @@ def make_parser() -> argparse.ArgumentParser:
                                        parser_class=_Parser)
     for _name, module in _available_commands():
         sub = module.add_parser(subparsers)
-        sub.set_defaults(_run=module.run)
+        sub.set_defaults(_run=module.run, _parser=sub)
     return parser
 
 
@@ -125,9 +125,20 @@ def _terminate(signum, frame):
     raise Terminated()
 
 
+def parse_args(parser: argparse.ArgumentParser, argv=None) -> argparse.Namespace:
+    """``parser.parse_args(argv)``, except that arguments no parser knows are
+    refused by the sub-command's parser ("decoupled validate: error: ..."),
+    not by the top-level one, which would not say which command refused them."""
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        getattr(args, "_parser", parser).error(
+            f"unrecognized arguments: {' '.join(unknown)}")
+    return args
+
+
 def main(argv=None) -> int:
     parser = make_parser()
-    args = parser.parse_args(argv)
+    args = parse_args(parser, argv)
     if not getattr(args, "command", None):
         parser.print_help(sys.stderr)
         return 2

@@ -24,6 +24,20 @@ def test_unknown_command_is_exit_2(capsys):
     assert "invalid choice" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, prog", [
+    (["validate", "--inertia", "0.5"], "decoupled validate"),
+    (["simulate", "--controller", "lqr", "--bogus", "1"], "decoupled simulate"),
+    (["check", "2r_decoupled", "extra"], "decoupled check"),
+    (["--bogus"], "decoupled"),
+])
+def test_unknown_arguments_are_refused_by_the_command_that_got_them(capsys, argv, prog):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{prog}: error: unrecognized arguments: ") and err.count("\n") == 1
+
+
 def test_python_dash_m_works():
     out = subprocess.run([sys.executable, "-m", "decoupled", "--version"],
                          capture_output=True, text=True, check=True)

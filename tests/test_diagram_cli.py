@@ -12,11 +12,26 @@ SUBSYSTEMS = ("reference", "controller", "plant", "metrics")
 
 @pytest.mark.parametrize("controller", ["lead", "lqr", "mrac", "twisting"])
 def test_dot_source_names_every_subsystem(capsys, controller):
-    assert main(["diagram", "--controller", controller]) == 0
+    assert main(["diagram", "--controller", controller, "--friction-scale", "1"]) == 0
     dot = capsys.readouterr().out
     assert dot.startswith("digraph")
     for name in (*SUBSYSTEMS, "friction", f"{controller}_loop"):
         assert f"name={name}" in dot
+
+
+def test_friction_is_off_by_default_as_in_simulate(capsys):
+    # --friction-scale means what it means in simulate and validate, default 0 included.
+    assert main(["diagram", "--controller", "lqr"]) == 0
+    dot = capsys.readouterr().out
+    assert "name=friction" not in dot and "name=plant" in dot
+
+
+def test_help_explains_every_option(capsys):
+    with pytest.raises(SystemExit):
+        main(["diagram", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "the controller whose closed loop to draw" in out
+    assert "0 = none (default" in out
 
 
 def test_friction_scale_zero_has_no_friction_block():

@@ -48,8 +48,9 @@ def test_overrides_reach_the_controller(capsys):
 def test_lead_rule_and_gains(capsys):
     doc = run_json(capsys, "--controller", "lead", "--phase-lead", "50", "--lead-rule", "textbook",
                    "--crossover", "60")
+    # The textbook rule computes its own K0: the unused --lead-gain is not listed.
     assert doc["parameters"]["controller_parameters"] == {
-        "phase_lead": 50.0, "crossover": 60.0, "lead_gain": 2e4, "lead_rule": "textbook"}
+        "phase_lead": 50.0, "crossover": 60.0, "lead_rule": "textbook"}
     gains = doc["parameters"]["gains"]
     # The textbook rule really crosses over at ωc with margin φm.
     assert gains["loop_crossover"] == pytest.approx(60.0, rel=1e-9)
@@ -119,6 +120,21 @@ def test_engines_give_the_same_numbers(capsys):
     assert out["diagram"]["parameters"]["engine"] == "diagram"
 
 
+def test_a_textbook_lead_plot_shows_no_lead_gain(tmp_path, capsys, monkeypatch):
+    import decoupled.plotting
+
+    titles = []
+    monkeypatch.setattr(decoupled.plotting, "plot_tracking",
+                        lambda trace, *, title, **kwargs: titles.append(title))
+    for rule in ("textbook", "paper"):
+        assert main(["simulate", "--controller", "lead", "--lead-rule", rule,
+                     "--plot", str(tmp_path / "lead.png")]) == 0
+        assert "parameters       phase_lead = 70" in capsys.readouterr().out
+    textbook, paper = titles
+    assert "lead_gain" not in textbook and "lead_rule = textbook" in textbook
+    assert "lead_gain = 2e+04" in paper
+
+
 def test_plot_is_written(tmp_path, capsys):
     target = tmp_path / "run.png"
     assert main(["simulate", "--controller", "lqr", "--plot", str(target)]) == 0
@@ -149,6 +165,8 @@ def test_plot_is_written(tmp_path, capsys):
     (["--controller", "lqr", "--theta-f", "1e300"],
      r"\(--theta-0, --theta-f, --tf, --inertia\) needs a torque"),
     (["--controller", "lead", "--lead-gain", "1e308"], "gives non-finite coefficients"),
+    (["--controller", "lead", "--lead-rule", "textbook", "--lead-gain", "5"],
+     "--lead-gain does not apply to --lead-rule textbook: that rule computes K0"),
     (["--controller", "lqr", "--inertia", "1e-308"], "LQR design failed"),
     (["--controller", "lqr", "--plot", "/tmp/decoupled-no-suffix"], "must end in .png"),
     (["--controller", "lqr", "--plot", "/nonexistent-folder/x.png"], "does not exist"),

@@ -15,12 +15,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         description="Write the Graphviz (DOT) source of the closed loop of one controller "
         "on the paper's joint, with every subsystem expanded, and render it to SVG and PNG "
         "when Graphviz's `dot` is installed (apt install graphviz).")
-    add_controller_argument(parser, required=True)
+    add_controller_argument(parser, required=True,
+                            help="the controller whose closed loop to draw")
     add_robot_argument(parser, default="2r",
                        help="whose joint and paper gains: 2r (default) or kr16")
-    parser.add_argument("--friction-scale", type=float, default=1.0, metavar="X",
-                        help="friction in the drawn loop (default 1; 0 leaves the friction "
-                        "system out, as the frictionless plant has none)")
+    parser.add_argument("--friction-scale", type=float, default=0.0, metavar="X",
+                        help="Stribeck friction as a multiple of the paper's 2R "
+                        "coefficients, as in simulate: 0 = none (default: the loop has no "
+                        "friction system), 1 = 2R, 30 = the paper's 3R; above 0 the loop "
+                        "has a StribeckFriction block (the repository's diagrams/ use 1)")
     parser.add_argument("--out", metavar="FILE",
                         help="FILE.dot: write the DOT source and, with dot installed, "
                         "FILE.svg and FILE.png beside it; FILE.svg, FILE.png or FILE.pdf: "

@@ -33,7 +33,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_robot_argument(parser, default="2r",
                        help="the robot whose paper gains and joint inertia to use: 2r (0.4 "
                        "kg·m²) or kr16 (the paper's 3R, 57.6 kg·m²); default 2r")
-    add_controller_argument(parser, required=True)
+    add_controller_argument(parser, required=True, help="the joint's controller")
     joint = parser.add_argument_group("joint and reference")
     joint.add_argument("--inertia", type=float, metavar="KGM2",
                        help="true plant inertia, kg·m² (default: the robot's design inertia, "

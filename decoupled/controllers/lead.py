@@ -72,6 +72,25 @@ class LeadSpec(ControllerSpec):
              choices=RULES),
     )
 
+    def with_overrides(self, parameters: LeadParameters, values) -> LeadParameters:
+        """``parameters`` with the flags in ``values`` applied; InputError for
+        --lead-gain with the textbook rule, which computes K0 itself (from
+        ωc, φm and the design inertia) and would ignore it."""
+        out = super().with_overrides(parameters, values)
+        if out.rule == "textbook" and values.get("lead_gain") is not None:
+            raise InputError("--lead-gain does not apply to --lead-rule textbook: that rule "
+                             "computes K0 from --crossover, --phase-lead and the design "
+                             "inertia")
+        return out
+
+    def describe(self, parameters: LeadParameters) -> dict:
+        """The flags' values, without --lead-gain under the textbook rule
+        (which does not use it; its K0 is in the design gains)."""
+        described = super().describe(parameters)
+        if parameters.rule == "textbook":
+            del described["lead_gain"]
+        return described
+
     def build(self, parameters: LeadParameters, design_inertia: float):
         self.check_parameters(parameters)
         return LeadController(parameters.design(check_inertia(design_inertia,
