@@ -131,6 +131,8 @@ def test_animate_a_urdf_alone(tmp_path, capsys):
     (["--robot", "2r", "--theta-f", "1", "--targets", "30", "--controller", "lqr"],
      "give --theta-f (rad) or --targets (deg), not both"),
     (["2r_coupled", "--controller", "lqr"], "is not dynamically decoupled"),
+    (["2r_decoupled", "--original", "kr16_original", "--controller", "lqr"],
+     "--original kr16_original has 3 actuators, the model 2r_decoupled 2: they must match"),
 ])
 def test_animate_errors_are_exit_2_and_write_nothing(tmp_path, capsys, args, message):
     out = tmp_path / "x.html"

@@ -35,6 +35,20 @@ def test_summary_names_the_failing_condition_and_where(capsys):
     assert "M[joint_2_actuator, joint_3_actuator] at q = (" in out
 
 
+@pytest.mark.parametrize("json_flag", [[], ["--json"]])
+def test_a_failing_check_says_so_in_one_line_on_stderr(capsys, json_flag):
+    assert main(["check", "kr16_original", "--samples", "20", *json_flag]) == 1
+    out, err = capsys.readouterr()
+    assert out.strip()  # the report stays on stdout
+    assert err.count("\n") == 1
+    assert err.startswith("decoupled check: kr16_original is not decoupled: off-diagonal "
+                          "inertia ")
+    assert "at M[joint_2_actuator, joint_3_actuator] > tolerance" in err
+    assert "gravity torque 902.5 N·m on joint_2_actuator > tolerance 0.001531 N·m" in err
+    assert main(["check", "kr16_decoupled", "--samples", "20"]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_summary_of_a_decoupled_model(capsys):
     assert main(["check", "kr16_decoupled", "--samples", "10", "--seed", "7"]) == 0
     out = capsys.readouterr().out

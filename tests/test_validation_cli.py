@@ -1,6 +1,7 @@
 """``decoupled validate`` through decoupled.cli.main: exit codes, JSON, tables, plot."""
 
 import json
+import re
 
 import pytest
 
@@ -63,6 +64,11 @@ def test_json_names_the_gains_used(lqr_2r_json):
     assert first["controller_parameters"] == {"q": [6e5, 2e4], "r": 0.05}
     options = document["options"]
     assert options["tf"] == 1.0 and options["gains"] == "2r"
+    # The values used, not null for "the default".
+    assert options["theta_0"] == [0.0, 0.0] and options["horizon"] == 1.0
+    assert options["theta_f"] == pytest.approx([3.141592653589793 / 2] * 2, rel=1e-15)
+    assert "the paper's 2R lqr gains (designed for 0.4 kg·m²)" in document["redesigned"][
+        "design"]["rule"]
 
 
 def test_json_has_the_computed_torque_baseline(lqr_2r_json):
@@ -100,6 +106,11 @@ def test_a_urdf_the_project_never_saw_matches_its_prediction(capsys, tmp_path):
     assert document["original"] is None and document["computed_torque"] is None
     assert document["largest_difference"] < 1e-3
     assert all(a["gains"]["kp"] > 0 for a in document["redesigned"]["design"]["actuators"])
+    # The paper has no PID: its gains come from this package's rule, and say so.
+    rule = document["redesigned"]["design"]["rule"]
+    assert rule.startswith("this package's pid design rule (the paper has no pid) at its "
+                           "default for the paper's 2R joint (0.4 kg·m²): --bandwidth 1592")
+    assert "paper's 2R pid" not in rule
 
 
 def test_a_urdf_with_an_original(capsys):
@@ -164,10 +175,33 @@ def test_the_table_has_units_and_a_verdict(capsys, tmp_path):
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_a_tolerance_that_cannot_be_met_is_exit_1(capsys):
-    assert main(["validate", "--robot", "2r", "--controller", "lqr", "--json",
+@pytest.mark.parametrize("json_flag", [[], ["--json"]])
+def test_a_tolerance_that_cannot_be_met_is_exit_1_with_one_line(capsys, json_flag):
+    assert main(["validate", "--robot", "2r", "--controller", "lqr", *json_flag,
                  "--no-computed-torque", "--tolerance", "1e-15"]) == 1
-    assert json.loads(capsys.readouterr().out)["matches_prediction"] is False
+    out, err = capsys.readouterr()
+    if json_flag:
+        assert json.loads(out)["matches_prediction"] is False
+    else:
+        assert "within 1e-15: NO" in out
+    # The report on stdout, the verdict in one line on stderr.
+    assert re.fullmatch(r"decoupled validate: 2r_decoupled does not match its "
+                        r"double-integrator prediction within 1e-15: relative difference "
+                        r"\S+ in (ISE|Joule|max \|τ\|) of joint_\d_actuator\n", err), err
+
+
+def test_an_original_with_other_actuators_is_refused_before_any_run(capsys, monkeypatch):
+    import decoupled.validation.compare as compare
+
+    def no_run(**kwargs):
+        raise AssertionError("a run started before the actuators were compared")
+
+    monkeypatch.setattr(compare, "simulate_arm", no_run)
+    assert main(["validate", "2r_decoupled", "--original", "kr16_original"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("decoupled validate: error: --original kr16_original has 3 "
+                          "actuators, the model 2r_decoupled 2: they must match")
+    assert err.count("\n") == 1
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -178,6 +212,8 @@ def test_a_tolerance_that_cannot_be_met_is_exit_1(capsys):
     (["--horizon", "-2"], "horizon must be positive"),
     (["--theta-f", "1", "--targets", "20"], "give --theta-f (rad) or --targets (deg), not both"),
     (["--mu", "3"], "--mu does not apply to the lqr controller"),
+    (["--controller", "lead", "--lead-rule", "textbook", "--lead-gain", "5"],
+     "--lead-gain does not apply to --lead-rule textbook"),
     (["--gains", "puma"], "unknown arm 'puma'"),
     (["--design-inertia", "0.4", "0.2", "0.1"], "design inertia: 3 values for 2 actuators"),
 ])

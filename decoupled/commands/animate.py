@@ -89,7 +89,10 @@ def _degrees(values) -> str:
 
 def run(args) -> int:
     from decoupled.fileio import check_output_path
+    from decoupled.models.loading import load_model
     from decoupled.validation import build_decoupled_loop, simulate_arm
+    from decoupled.validation.arm_diagram import check_matching_actuators
+    from decoupled.validation.design import gains_origin
     from decoupled.visualization.animation import Motion, write_animation
 
     check_output_path(args.out, (".html",))  # before the runs
@@ -102,10 +105,13 @@ def run(args) -> int:
 
     for _, model, _ in arms:
         ArmScene(model)  # its geometry checked before the runs
+    loaded = [load_model(model) for _, model, _ in arms]
+    if len(loaded) == 2:
+        check_matching_actuators(*loaded)
     motions, desired = [], None
-    for label, model, allow_coupled in arms:
+    for (label, model, allow_coupled), plant_model in zip(arms, loaded):
         start = time.perf_counter()
-        loop = build_decoupled_loop(model, args.controller, gains=gains, targets=targets,
+        loop = build_decoupled_loop(plant_model, args.controller, gains=gains, targets=targets,
                                     duration=args.tf, allow_coupled=allow_coupled)
         trace = simulate_arm(loop=loop, horizon=args.horizon).trace
         print(f"{label}: {model}, {args.controller} on every actuator, {trace.time[-1]:g} s "
@@ -113,8 +119,8 @@ def run(args) -> int:
         motions.append(Motion(label=label, model=model, time=trace.time, q=trace.q))
         desired = trace.phi_desired if desired is None else desired
     title = (f"{args.controller} on every actuator, φd: {_degrees(desired[:, 0])} → "
-             f"{_degrees(desired[:, -1])}° in {args.tf:g} s ({gains.upper()} paper "
-             "gains carried over to each actuator)")
+             f"{_degrees(desired[:, -1])}° in {args.tf:g} s "
+             f"({gains_origin(args.controller, gains)}, carried over to each actuator)")
     animation = write_animation(motions, args.out, title=title, fps=args.fps)
     print(f"wrote {animation.path} ({animation.size / 1e6:.1f} MB, {animation.frames} frames "
           f"at {animation.fps:g} fps, {animation.duration:g} s; open it in a browser, no "

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from decoupled.commands.options import add_robot_argument
 from decoupled.decoupling import (
@@ -76,7 +77,25 @@ def run(args) -> int:
     else:
         print(summary(report, model.name, str(model.path), model.welded_base,
                       args.inertia_rtol, args.gravity_rtol))
-    return 0 if report.decoupled else 1
+    if report.decoupled:
+        return 0
+    from decoupled.cli import one_line
+
+    print(one_line(f"decoupled check: {failure_line(report, model.name)}"), file=sys.stderr)
+    return 1
+
+
+def failure_line(report: DecouplingReport, name: str) -> str:
+    """The failing verdict in one line: each failing condition's largest
+    value, where, and its tolerance."""
+    def where(c) -> str:
+        if c.name == "gravity_torque":
+            return f"on {c.entry[0]}"
+        return f"at M[{c.entry[0]}, {c.entry[-1]}]"
+
+    return f"{name} is not decoupled: " + "; ".join(
+        f"{_LABELS[c.name]} {_quantity(c.value, c.unit)} {where(c)} > tolerance "
+        f"{_quantity(c.tolerance, c.unit)}" for c in report.conditions if not c.ok)
 
 
 def _robot_model(args) -> str:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from decoupled.commands.options import (
     add_arm_motion_arguments,
@@ -45,14 +46,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         help="the arm before the redesign, run under the same controllers "
                         "with the computed-torque baseline")
     add_robot_argument(parser, default=None,
-                       help="a bundled pair: 2r (2r_decoupled vs 2r_coupled, the paper's 2R "
-                       "gains) or kr16 (kr16_decoupled vs kr16_original, its 3R gains); "
-                       "default 2r when no URDF is given")
+                       help="a bundled pair: 2r (2r_decoupled vs 2r_coupled, gains from the "
+                       "paper's 2R joint) or kr16 (kr16_decoupled vs kr16_original, from its "
+                       "3R joint); default 2r when no URDF is given")
     add_controller_argument(parser, default="lqr",
                             help="per-joint controller on every actuator (default lqr)")
     parser.add_argument("--gains", type=str.lower, metavar="2r|kr16",
-                        help="whose paper gains each actuator's controller starts from, "
-                        "carried over to its inertia (default: --robot's; 2r for a URDF)")
+                        help="the paper joint whose gains each actuator's controller starts "
+                        "from, carried over to its inertia: the paper's own gains, or for "
+                        "pid (not in the paper) this package's rule at that joint's LQR "
+                        "bandwidth (default: --robot's; 2r for a URDF)")
     parser.add_argument("--allow-coupled", action="store_true",
                         help="run a model that fails the decoupling check anyway "
                         "(controllers designed for its inertias at q = 0)")
@@ -144,4 +147,14 @@ def run(args) -> int:
         print(summary(validation))
         if args.plot:
             print(f"\nfigure: {args.plot}")
-    return 0 if validation.matches_prediction else 1
+    if validation.matches_prediction:
+        return 0
+    from decoupled.cli import one_line
+    from decoupled.validation.compare import METRIC_NAMES
+
+    joint, metric = validation.redesigned.largest_difference_at
+    print(one_line(f"decoupled validate: {validation.redesigned.model} does not match its "
+                   f"double-integrator prediction within {validation.tolerance:g}: relative "
+                   f"difference {validation.largest_difference:.3g} in {METRIC_NAMES[metric]} "
+                   f"of {joint}"), file=sys.stderr)
+    return 1

@@ -26,6 +26,16 @@ def as_model(model) -> LoadedModel:
     return model if isinstance(model, LoadedModel) else load_model(model)
 
 
+def check_matching_actuators(model: LoadedModel, original: LoadedModel) -> None:
+    """InputError unless ``original`` has as many actuators as ``model``: the
+    two arms run the same reference and controllers actuator by actuator."""
+    n, m = len(model.actuator_map.names), len(original.actuator_map.names)
+    if n != m:
+        raise InputError(f"--original {original.name} has {m} actuator{'s' * (m != 1)}, "
+                         f"the model {model.name} {n}: they must match (both arms run "
+                         "the same motion and controllers, actuator by actuator)")
+
+
 class ArmDiagram(Diagram):
     """A closed loop around a whole arm; subclasses build it, then call :meth:`_finish`."""
 

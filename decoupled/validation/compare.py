@@ -20,18 +20,30 @@ make the same bang-bang moves, which on the KR 16 are different joint motions
 (the redesign's third motor turns link 3's absolute angle, the original's its
 relative angle).
 
-Differences are relative, (x − p) / max(|p|, floor). The floor is what the
-integrator resolves: with r = 10 × its accuracy (1e-5 by default), an rms
-tracking error of r · |φf − φ0| for ISE, (r · |φf − φ0|)² · horizon (rad²·s),
-and a torque of r · I|a| for max |τ| (squared, times the horizon, for Joule).
-So an ISE that is zero up to the integrator on both sides (MRAC with an
-exact inertia estimate: both ≈ 1e-15 rad²·s, an rms error of 3e-8 rad) does
-not count as a difference, while every ISE the paper's controllers produce
-(≥ 1e-9 rad²·s) is held to the full relative tolerance.
+Differences are relative, (x − p) / |p| of the run x against the
+prediction p. Only the redesigned arm's comparison with its prediction (the
+verdict) has a floor, and only where the integrator does not resolve the
+prediction: each prediction is run again with the integrator 10 × tighter
+(:data:`TIGHTER`), and a metric's *resolution* is 10 × the change,
+|p − p_tight| / :data:`RESOLVED`, the value below which the integrator's own
+error exceeds 10 % of it. A prediction below its resolution (MRAC with an
+exact inertia estimate: ISE 5.3e-13 rad²·s at accuracy 1e-6, 2.5e-14 at 1e-7,
+1.2e-15 at 1e-8, integrator error all of it) is *below the resolution*: its
+difference is taken relative to the resolution instead,
+(x − p) / max(|p|, resolution), so the verdict holds it to
+|x − p| ≤ tolerance × resolution rather than passing or failing it on noise;
+such metrics are flagged (``below_resolution``) and named in the verdict. A
+resolved value is held to the full relative tolerance however small it is (the
+PID's ISE of 3e-12 rad²·s, resolved to 1e-4). If the tighter run fails, the
+resolution falls back to an a priori bound built on the integrator's accuracy
+(:func:`_a_priori_resolution`). The original arm's differences, from its own
+prediction and from the redesigned arm, have no floor: there the difference is
+the point.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
@@ -43,7 +55,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from decoupled import controllers
 from decoupled.comparison import METRICS, relative_difference
 from decoupled.decoupling import DecouplingReport, check_decoupling
-from decoupled.errors import InputError, SimulationError
+from decoupled.errors import DecoupledError, InputError, SimulationError
 from decoupled.scenarios import arm as paper_arm
 from decoupled.scenarios import robot as bundled_robot
 from decoupled.simulation import (
@@ -54,7 +66,7 @@ from decoupled.simulation import (
 )
 from decoupled.stepping import DEFAULT_MAX_WALL_TIME, check_budgets, check_duration
 from decoupled.systems.friction import StribeckParameters, friction_from_scale
-from decoupled.validation.arm_diagram import as_model
+from decoupled.validation.arm_diagram import as_model, check_matching_actuators
 from decoupled.validation.arm_loop import build_arm_loop, not_decoupled_error
 from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gains
 from decoupled.validation.design import DEFAULT_GAINS, ArmDesign, design_controllers
@@ -71,8 +83,20 @@ from decoupled.validation.timing import (
 DEFAULT_TOLERANCE = 0.01
 """The decoupled arm must match its double-integrator prediction within 1 %."""
 
+TIGHTER = 10.0
+"""The resolution run's integrator is this many times tighter: its accuracy
+(with error control) or its fixed step divided by it."""
+
+RESOLVED = 0.1
+"""A metric is resolved if the integrator's error in it is at most this
+fraction of it: its resolution is |p − p_tight| / RESOLVED."""
+
 RESOLUTION = 10.0
-"""The floor's multiple of the integrator's accuracy."""
+"""The a priori resolution's multiple of the integrator's accuracy (used only
+if the tighter run fails)."""
+
+METRIC_NAMES = {"ise": "ISE", "joule": "Joule", "max_torque": "max |τ|"}
+"""The metrics as tables and messages name them."""
 
 DEFAULT_CHECK_SAMPLES = 100
 """Configurations of the decoupling check that gates a validation."""
@@ -183,9 +207,12 @@ class ArmValidation:
         design: how each actuator's controller was designed.
         run: the closed loop on the full dynamics.
         prediction: per actuator, the double integrator of its inertia.
-        floors: per metric and actuator, the floor of the relative differences.
         dynamics: per actuator, the torques the per-joint model leaves out
             along the reference (:func:`~decoupled.validation.dynamics.reference_torques`).
+        resolution: per metric, per actuator, the smallest prediction the
+            integrator resolves (see the module docstring); None for an arm
+            whose differences have no floor (the original).
+        resolution_method: how ``resolution`` was obtained, in words.
     """
 
     role: str
@@ -193,8 +220,9 @@ class ArmValidation:
     design: ArmDesign
     run: ArmResult
     prediction: tuple[SimulationResult, ...]
-    floors: dict
     dynamics: list[dict]
+    resolution: dict | None = None
+    resolution_method: str | None = None
 
     @property
     def model(self) -> str:
@@ -204,16 +232,34 @@ class ArmValidation:
     def report(self) -> DecouplingReport:
         return self.design.report
 
+    def _resolution(self, metric: str, i: int) -> float:
+        return 0.0 if self.resolution is None else self.resolution[metric][i]
+
     def differences(self) -> list[dict]:
-        """Per actuator, (x − p)/max(|p|, floor) of the run against the prediction."""
+        """Per actuator, (x − p)/max(|p|, resolution) of the run x against the
+        prediction p ((x − p)/|p| without a resolution)."""
         return [{"joint": joint.joint,
                  **{m: relative_difference(getattr(joint, m), getattr(p, m),
-                                           self.floors[m][i]) for m in METRICS}}
+                                           self._resolution(m, i)) for m in METRICS}}
+                for i, (joint, p) in enumerate(zip(self.run.joints, self.prediction))]
+
+    def below_resolution(self) -> list[dict]:
+        """Per actuator and metric, whether the prediction is below its
+        resolution (its difference then taken relative to the resolution)."""
+        return [{"joint": joint.joint,
+                 **{m: bool(abs(getattr(p, m)) < self._resolution(m, i)) for m in METRICS}}
                 for i, (joint, p) in enumerate(zip(self.run.joints, self.prediction))]
 
     @property
     def largest_difference(self) -> float:
         return float(max(abs(row[m]) for row in self.differences() for m in METRICS))
+
+    @property
+    def largest_difference_at(self) -> tuple[str, str]:
+        """(actuator, metric) of the largest |difference| (a failed run's NaN first)."""
+        joint, metric, _ = max(((row["joint"], m, row[m]) for row in self.differences()
+                                for m in METRICS), key=lambda item: _magnitude(item[2]))
+        return joint, metric
 
     def to_dict(self) -> dict:
         return {
@@ -226,12 +272,20 @@ class ArmValidation:
                            for n, r in zip(self.reference.names, self.prediction)],
             "relative_differences": _json_rows(self.differences()),
             "largest_difference": json_number(self.largest_difference),
-            "difference_floors": self.floors,
+            "resolution": None if self.resolution is None else [
+                {"joint": n, **{m: self.resolution[m][i] for m in METRICS}}
+                for i, n in enumerate(self.reference.names)],
+            "resolution_method": self.resolution_method,
+            "below_resolution": None if self.resolution is None else self.below_resolution(),
             "reference": self.reference.to_dict(),
             "design": self.design.to_dict(),
             "reference_dynamics": self.dynamics,
             "run": self.run.to_dict(),
         }
+
+
+def _magnitude(value: float) -> float:
+    return math.inf if math.isnan(value) else abs(value)
 
 
 def _json_rows(rows: list[dict]) -> list[dict]:
@@ -317,16 +371,32 @@ class Validation:
     def matches_prediction(self) -> bool:
         return bool(self.largest_difference <= self.tolerance)
 
+    def floored(self) -> list[tuple[str, str]]:
+        """(actuator, metric) of every prediction of the redesigned arm below
+        its resolution, in the actuators' order."""
+        return [(row["joint"], m) for row in self.redesigned.below_resolution()
+                for m in METRICS if row[m]]
+
+    @property
+    def verdict_basis(self) -> str:
+        """What :attr:`matches_prediction` is decided on, in words."""
+        text = (f"|x − p| ≤ {self.tolerance:g} |p| for every actuator's ISE, Joule and max |τ| "
+                "(x: the redesigned arm, p: its prediction)")
+        floored = self.floored()
+        if floored:
+            text += ("; for " + ", ".join(f"{METRIC_NAMES[m]} of {joint}" for joint, m in floored)
+                     + f", whose prediction is below the integrator's resolution R, "
+                     f"|x − p| ≤ {self.tolerance:g} R")
+        return text
+
     def original_vs_redesigned(self) -> list[dict]:
-        """Per actuator, the original arm's metrics relative to the redesigned arm's."""
+        """Per actuator, the original arm's metrics relative to the redesigned
+        arm's, (x_original − x_redesigned) / |x_redesigned| (no floor)."""
         if self.original is None:
             return []
-        floors = self.redesigned.floors
         return [{"joint": a.joint, "redesigned_joint": b.joint,
-                 **{m: relative_difference(getattr(a, m), getattr(b, m), floors[m][i])
-                    for m in METRICS}}
-                for i, (a, b) in enumerate(zip(self.original.run.joints,
-                                               self.redesigned.run.joints))]
+                 **{m: relative_difference(getattr(a, m), getattr(b, m)) for m in METRICS}}
+                for a, b in zip(self.original.run.joints, self.redesigned.run.joints)]
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -342,14 +412,26 @@ class Validation:
                 out.append(f"{label}: the run failed: {run.failure}")
         return tuple(out)
 
+    def _options_used(self) -> dict:
+        """The options, with the values used where a default was asked for
+        (φ0, φf per actuator, rad; the horizon, s)."""
+        options = self.options.to_dict()
+        reference = self.redesigned.reference
+        options.update(theta_0=list(reference.initial), theta_f=list(reference.targets),
+                       horizon=self.redesigned.prediction[0].parameters["duration"])
+        return options
+
     def to_dict(self) -> dict:
         return {
             "robot": self.robot,
             "controller": self.controller,
             "matches_prediction": self.matches_prediction,
             "largest_difference": json_number(self.largest_difference),
+            "largest_difference_at": dict(zip(("joint", "metric"),
+                                              self.redesigned.largest_difference_at)),
             "tolerance": self.tolerance,
-            "options": self.options.to_dict(),
+            "verdict": self.verdict_basis,
+            "options": self._options_used(),
             "redesigned": self.redesigned.to_dict(),
             "original": None if self.original is None else self.original.to_dict(),
             "original_vs_redesigned": _json_rows(self.original_vs_redesigned()),
@@ -359,9 +441,14 @@ class Validation:
         }
 
 
-def _floors(reference: ArmReference, inertias, horizon: float, accuracy: float) -> dict:
-    """Per metric and actuator, the floor of the relative differences (see
-    the module docstring)."""
+def _a_priori_resolution(reference: ArmReference, inertias, horizon: float,
+                         accuracy: float) -> dict:
+    """Per metric and actuator, a resolution from the integrator's accuracy
+    alone, for when the tighter run fails: with r = :data:`RESOLUTION` × the
+    accuracy, an rms tracking error of r · |φf − φ0| for ISE,
+    (r · |φf − φ0|)² · horizon (rad²·s), and a torque of r · I|a| for max |τ|
+    (squared, times the horizon, for Joule). Conservative: the PID's ISE at
+    the 2R LQR bandwidth (3e-12 rad²·s) is resolved to 1e-4 though below it."""
     r = RESOLUTION * accuracy
     spans = [abs(p.theta_f - p.theta_0) or 1.0 for p in reference.profiles]
     scales = reference.torque_scales(inertias)
@@ -371,10 +458,10 @@ def _floors(reference: ArmReference, inertias, horizon: float, accuracy: float) 
 
 
 def _resolved_accuracy(config: SimulatorConfig) -> float:
-    """The accuracy the difference floors are built on: the configuration's,
+    """The accuracy the a priori resolution is built on: the configuration's,
     with error control. A fixed-step run has none (its configuration still
     carries Drake's default, 1e-4, which it does not use and which would make
-    the floors 10⁴ times larger); the floors then assume the default
+    the resolution 10⁴ times larger); it then assumes the default
     configuration's accuracy."""
     if config.use_error_control:
         return config.accuracy
@@ -414,6 +501,36 @@ def _predict(design: ArmDesign, reference: ArmReference, friction, horizon, conf
                  for i, (p, inertia, plant, profile) in enumerate(zip(
                      design.parameters, design.inertias, design.plant_inertias,
                      reference.profiles)))
+
+
+def tighter_config(config: SimulatorConfig) -> SimulatorConfig:
+    """``config`` with its accuracy (or, without error control, its fixed
+    step) divided by :data:`TIGHTER`."""
+    tight = copy.copy(config)
+    if config.use_error_control:
+        tight.accuracy = config.accuracy / TIGHTER
+    else:
+        tight.max_step_size = config.max_step_size / TIGHTER
+    return tight
+
+
+def _resolution(design: ArmDesign, reference: ArmReference, friction, horizon, config,
+                prediction) -> tuple[dict, str]:
+    """Per metric and actuator, the resolution of the predictions (see the
+    module docstring), and how it was obtained."""
+    tight = tighter_config(config)
+    setting = (f"accuracy {tight.accuracy:g}" if tight.use_error_control
+               else f"fixed step {tight.max_step_size:g} s")
+    try:
+        fine = _predict(design, reference, friction, horizon, tight, record=False)
+    except DecoupledError as e:
+        return (_a_priori_resolution(reference, design.plant_inertias, horizon,
+                                     _resolved_accuracy(config)),
+                f"a priori, {RESOLUTION:g} × the accuracy (the prediction at {setting} "
+                f"failed: {e})")
+    return ({m: [abs(getattr(p, m) - getattr(f, m)) / RESOLVED
+                 for p, f in zip(prediction, fine)] for m in METRICS},
+            f"measured: |p − p'| / {RESOLVED:g}, p' the prediction at {setting}")
 
 
 def _timing_inputs(reference: ArmReference):
@@ -472,8 +589,9 @@ def _computed_torque(original, gains, reference: ArmReference, inertias, frictio
 
 
 def _run_arm(model, role: str, options: ValidationOptions, *, gains, friction, config,
-             report: DecouplingReport, raise_failure: bool):
-    """(ArmValidation, its loop) for one arm."""
+             report: DecouplingReport, raise_failure: bool, resolution: bool):
+    """(ArmValidation, its loop) for one arm; with ``resolution``, that of
+    its predictions too."""
     reference = arm_reference(model.actuator_map, model.joint_limits,
                               targets=options.theta_f, initial=options.theta_0,
                               duration=options.tf)
@@ -497,11 +615,11 @@ def _run_arm(model, role: str, options: ValidationOptions, *, gains, friction, c
     # The plant is in the loop now; evaluated on a context of its own it gives
     # the same torques as a freshly loaded copy (tested).
     dynamics = reference_torques(model, reference, design.plant_inertias)
+    resolved, method = (_resolution(design, reference, friction, horizon, config, prediction)
+                        if resolution else (None, None))
     arm = ArmValidation(role=role, reference=reference, design=design, run=run,
-                        prediction=prediction,
-                        floors=_floors(reference, design.plant_inertias, horizon,
-                                       _resolved_accuracy(config)),
-                        dynamics=dynamics)
+                        prediction=prediction, dynamics=dynamics, resolution=resolved,
+                        resolution_method=method)
     return arm, loop
 
 
@@ -542,6 +660,9 @@ def validate(model=None, *, original=None, robot: str | None = None,
     config = options.config or default_simulator_config()
 
     redesigned_model = as_model(model)
+    original_model = None if original is None else as_model(original)
+    if original_model is not None:  # before any run
+        check_matching_actuators(redesigned_model, original_model)
     report = check_decoupling(redesigned_model.plant, redesigned_model.actuator_map,
                               samples=options.check_samples)
     if not report.decoupled and not options.allow_coupled:
@@ -550,16 +671,15 @@ def validate(model=None, *, original=None, robot: str | None = None,
     friction = friction_parameters(options.friction_scale, n)
     redesigned, loop = _run_arm(redesigned_model, "redesigned", options, gains=gains,
                                 friction=friction, config=config, report=report,
-                                raise_failure=True)
+                                raise_failure=True, resolution=True)
 
     original_arm, ct = None, None
-    if original is not None:
-        original_model = as_model(original)
+    if original_model is not None:
         original_report = check_decoupling(original_model.plant, original_model.actuator_map,
                                            samples=options.check_samples)
         original_arm, _ = _run_arm(original_model, "original", options, gains=gains,
                                    friction=friction, config=config, report=original_report,
-                                   raise_failure=False)
+                                   raise_failure=False, resolution=False)
         if options.computed_torque:
             run, kp, kd, ct_time = _computed_torque(
                 original_model, gains, original_arm.reference,

@@ -28,6 +28,7 @@ from collections.abc import Mapping, Sequence
 from decoupled import controllers
 from decoupled.decoupling import DecouplingReport, check_decoupling
 from decoupled.errors import InputError
+from decoupled.scenarios import PAPER_CONTROLLERS
 from decoupled.scenarios import arm as paper_arm
 from decoupled.validation.run import json_number
 
@@ -41,6 +42,19 @@ def _shown(value) -> str:
     if isinstance(value, Sequence):
         return " ".join(_shown(v) for v in value)
     return f"{value:g}"
+
+
+def gains_origin(controller: str, gains) -> str:
+    """Where ``controller``'s reference gains for the paper arm ``gains``
+    come from, in words: the paper's own, or (for a controller the paper did
+    not study, such as the PID) this package's design rule at its default for
+    that arm's joint."""
+    source = paper_arm(gains)
+    name = controllers.spec(controller).name
+    if name in PAPER_CONTROLLERS:
+        return f"the paper's {source.name.upper()} {name} gains"
+    return (f"this package's {name} design rule (the paper has no {name}) at its default "
+            f"for the paper's {source.name.upper()} joint")
 
 
 def carry_over(parameters, *, reference_inertia: float, inertia: float):
@@ -158,15 +172,26 @@ def design_controllers(model, controller="lqr", *, gains=None,
     if isinstance(controller, str):
         source = paper_arm(DEFAULT_GAINS if gains is None else gains)
         spec = controllers.spec(controller)
-        reference = spec.with_overrides(source.controller(spec.name), flags or {})
+        flags = flags or {}
+        reference = spec.with_overrides(source.controller(spec.name), flags)
         parameters = tuple(carry_over(reference, reference_inertia=source.design_inertia,
                                       inertia=i) for i in inertias)
-        rule = (f"the paper's {source.name.upper()} {spec.name} gains (designed for "
-                f"{source.design_inertia:g} kg·m²"
-                + (", with " + ", ".join(f"--{k.replace('_', '-')} {_shown(v)}"
-                                         for k, v in flags.items())
-                   if flags else "")
-                + "), carried over to each actuator's design inertia")
+        given = ", ".join(f"--{k.replace('_', '-')} {_shown(v)}" for k, v in flags.items())
+        if spec.name in PAPER_CONTROLLERS:
+            rule = (f"{gains_origin(spec.name, source)} (designed for "
+                    f"{source.design_inertia:g} kg·m²{', with ' + given if flags else ''})")
+        else:  # the spec's own default for the paper's joint
+            used = ", ".join(f"--{k.replace('_', '-')} {_shown(v)}"
+                             for k, v in spec.describe(reference).items())
+            if flags:
+                rule = (f"this package's {spec.name} design rule (the paper has no "
+                        f"{spec.name}): {used} (given {given}; the rest its default for "
+                        f"the paper's {source.name.upper()} joint, "
+                        f"{source.design_inertia:g} kg·m²)")
+            else:
+                rule = (f"{gains_origin(spec.name, source)} ({source.design_inertia:g} "
+                        f"kg·m²): {used}")
+        rule += ", carried over to each actuator's design inertia"
     elif isinstance(controller, Sequence):
         parameters = tuple(controller)
         if len(parameters) != len(names):
@@ -182,4 +207,4 @@ def design_controllers(model, controller="lqr", *, gains=None,
                      parameters=parameters, report=report, rule=rule)
 
 
-__all__ = ["DEFAULT_GAINS", "ArmDesign", "carry_over", "design_controllers"]
+__all__ = ["DEFAULT_GAINS", "ArmDesign", "carry_over", "design_controllers", "gains_origin"]

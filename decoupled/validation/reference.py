@@ -53,7 +53,7 @@ class ArmReference:
     def torque_scales(self, inertias) -> tuple[float, ...]:
         """Per actuator, ``BangBangProfile.torque_scale`` of ``inertias``
         (kg·m²): the torque that counts as one for error control of the Joule
-        integral and in the difference floors, as in
+        integral and in the a priori resolution of validate, as in
         :class:`decoupled.loop.JointLoop`."""
         return tuple(p.torque_scale(i) for i, p in zip(inertias, self.profiles))
 

@@ -8,8 +8,9 @@ import math
 
 from decoupled import text
 from decoupled.comparison import METRIC_UNITS, METRICS
+from decoupled.validation.compare import METRIC_NAMES, RESOLVED, TIGHTER
 
-HEADERS = {"ise": "ISE", "joule": "Joule", "max_torque": "max |τ|"}
+HEADERS = METRIC_NAMES
 
 
 def _degrees(values) -> str:
@@ -53,6 +54,8 @@ def summary(validation) -> str:
     header = f"  {'':<38}" + "".join(f"{HEADERS[m] + ' (' + METRIC_UNITS[m] + ')':>22}"
                                      for m in METRICS)
     d_diff = v.redesigned.differences()
+    floored = v.redesigned.below_resolution()
+    resolution = v.redesigned.resolution
     o_diff = v.original.differences() if v.original is not None else None
     ct = v.computed_torque
     designs = v.redesigned.design.to_dict()["actuators"]
@@ -69,9 +72,10 @@ def summary(validation) -> str:
         lines.append(title)
         lines.append("  gains: " + text.items(designs[i]["gains"]))
         lines.append(header)
-        lines.append(_row("redesigned, multibody", d))
-        lines.append(_row("redesigned, double integrator", v.redesigned.prediction[i]))
-        lines.append(_difference_row("relative difference", d_diff[i]))
+        below = {m: resolution[m][i] if floored[i][m] else None for m in METRICS}
+        lines.append(_row("redesigned, multibody", d, below))
+        lines.append(_row("redesigned, double integrator", v.redesigned.prediction[i], below))
+        lines.append(_difference_row("relative difference", d_diff[i], floored[i]))
         if v.original is not None:
             lines.append(_row("original, multibody", v.original.run.joints[i]))
             lines.append(_row("original, double integrator at I(q=0)",
@@ -81,9 +85,15 @@ def summary(validation) -> str:
             lines.append(_row("original, computed torque", ct.run.joints[i]))
         lines.append("")
     verdict = "yes" if v.matches_prediction else "NO"
+    joint, metric = v.redesigned.largest_difference_at
     lines.append(f"redesigned arm matches its double-integrator prediction within "
                  f"{v.tolerance:.3g}: {verdict} (largest |relative difference| "
-                 f"{v.largest_difference:.2e})")
+                 f"{v.largest_difference:.2e}, {HEADERS[metric]} of {joint})")
+    lines.append(f"  verdict: {v.verdict_basis}")
+    if v.floored():
+        lines.append(f"  *: below the resolution R, where the integrator's error (measured with "
+                     f"it {TIGHTER:g} × tighter) exceeds {100 * RESOLVED:g} % of the value; the "
+                     "difference shown is (x − p) / R")
     lines += ["", "what the per-joint model I·φ̈ leaves out along the reference "
               "(max |τ|, N·m):",
               f"  {'actuator':<28}{'I·φ̈':>12}{'inertia/coupling':>18}"
@@ -208,12 +218,27 @@ def _cost(run) -> str:
     return f"{run.wall_time:.3f} s ({run.steps} steps)"
 
 
-def _row(label: str, result) -> str:
-    return f"  {label:<38}" + "".join(_number(getattr(result, m), ">22.5g") for m in METRICS)
+def _row(label: str, result, below: dict | None = None) -> str:
+    """One arm's metrics; a value below its resolution R (``below[m]``) as "< R"."""
+    cells = []
+    for m in METRICS:
+        value, limit = getattr(result, m), (below or {}).get(m)
+        if limit is not None and abs(value) < limit:
+            cells.append(f"{f'< {limit:.2g} (resolution)':>22}")
+        else:
+            cells.append(_number(value, ">22.5g"))
+    return f"  {label:<38}" + "".join(cells)
 
 
-def _difference_row(label: str, row: dict) -> str:
-    return f"    {label:<36}" + "".join(_number(row[m], ">+22.2e") for m in METRICS)
+def _difference_row(label: str, row: dict, floored: dict | None = None) -> str:
+    """Differences; one taken relative to the resolution is marked *."""
+    cells = []
+    for m in METRICS:
+        if floored and floored[m] and not math.isnan(row[m]):
+            cells.append(f"{format(row[m], '+.2e') + '*':>22}")
+        else:
+            cells.append(_number(row[m], ">+22.2e"))
+    return f"    {label:<36}" + "".join(cells)
 
 
 def _number(value: float, spec: str) -> str:
