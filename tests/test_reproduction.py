@@ -251,3 +251,42 @@ def test_the_overviews_figure_accuracy_draws_the_tight_runs_curves(model, couple
     tight_error = np.array([np.interp(drawn.time, tight.time, row)
                             for row in tight.phi - tight.phi_desired])
     assert np.abs(error - tight_error).max() < 1e-3 * np.abs(tight_error).max()
+
+
+def _legend_lies_below_every_axes(fig):
+    """The figure's one legend, drawn, lies entirely below all of its axes."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    assert not any(ax.get_legend() for ax in fig.axes)  # none inside a panel
+    (legend,) = fig.legends
+    top = legend.get_window_extent(renderer).y1
+    assert top < min(ax.get_tightbbox(renderer).y0 for ax in fig.axes)
+
+
+@pytest.mark.parametrize("robot", ["2r", "3r"])
+def test_the_deviation_figures_legend_covers_no_data(tmp_path, monkeypatch, robot):
+    import decoupled.plotting
+    from decoupled.reproduction.figures import draw_deviation_figure
+    from decoupled.scenarios import PAPER_PROFILE, arm
+    from decoupled.simulation import simulate
+
+    a = arm(robot)
+    run = simulate(controller=a.twisting, plant_inertia=a.uncertain_inertia,
+                   design_inertia=a.design_inertia, friction=a.friction,
+                   profile=PAPER_PROFILE, record=True)
+    deviation = torque_deviation(run.trace, PAPER_PROFILE, a.uncertain_inertia)
+    figures = []
+    monkeypatch.setattr(decoupled.plotting, "save", lambda fig, path, **k: figures.append(fig))
+    draw_deviation_figure(run.trace, deviation, robot=robot, plant_inertia=a.uncertain_inertia,
+                          design_inertia=a.design_inertia, friction_scale=a.friction_scale,
+                          controller=a.twisting, folder=tmp_path)
+    _legend_lies_below_every_axes(figures[0])
+    # The spikes' labels (Fig. 24: "-3.14 N·m at t = 0.000 s") are inside the top axes.
+    top = figures[0].axes[0]
+    labels = [t for t in top.texts if "N·m at t =" in t.get_text()]
+    assert len(labels) == 2
+    box = top.get_window_extent()
+    for label in labels:
+        extent = label.get_window_extent()
+        assert box.x0 <= extent.x0 and extent.x1 <= box.x1, label.get_text()
+    decoupled.plotting.plt.close(figures[0])

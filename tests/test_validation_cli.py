@@ -279,3 +279,25 @@ def test_plot_validation_checks_its_path_before_drawing(tmp_path):
         plot_validation(None, tmp_path / "figure.txt")
     with pytest.raises(InputError, match="does not exist"):
         plot_validation(None, tmp_path / "missing" / "figure.png")
+
+
+def test_the_plot_legend_covers_no_panel(monkeypatch, tmp_path):
+    import decoupled.plotting
+    from decoupled.validation import ValidationOptions, validate
+    from decoupled.validation.plot import plot_validation
+
+    v = validate(robot="2r", options=ValidationOptions(controller="lqr", record=True))
+    figures = []
+    monkeypatch.setattr(decoupled.plotting, "save", lambda fig, path, **k: figures.append(fig))
+    plot_validation(v, tmp_path / "v.png")
+    (fig,) = figures
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    assert not any(ax.get_legend() for ax in fig.axes)
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [
+        "original (2r_coupled)", "redesigned (2r_decoupled)",
+        "double integrator (prediction)", "computed torque on original"]
+    assert legend.get_window_extent(renderer).y1 < min(
+        ax.get_tightbbox(renderer).y0 for ax in fig.axes)
+    decoupled.plotting.plt.close(fig)

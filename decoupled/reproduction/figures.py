@@ -160,9 +160,9 @@ def draw_deviation_figure(trace, deviation, *, robot: str, plant_inertia: float,
 
     number = DEVIATION_FIGURES[robot]
     t, difference = trace.time, deviation.difference
-    fig = plt.figure(figsize=(7.8, 6.4))
+    fig = plt.figure(figsize=(7.8, 7.0))
     grid = fig.add_gridspec(2, 2, height_ratios=(1.5, 1))
-    place_axes(fig, hspace=0.45, wspace=0.28)
+    place_axes(fig, hspace=0.45, wspace=0.28, bottom=1.15)  # the legend goes below
     ax = fig.add_subplot(grid[0, :])
     zooms = [fig.add_subplot(grid[1, k]) for k in range(2)]
     span = 4 * deviation.value
@@ -206,7 +206,9 @@ def draw_deviation_figure(trace, deviation, *, robot: str, plant_inertia: float,
     set_title(ax, f"Fig. {number}: modified twisting, actuator minus ideal torque, decoupled "
               f"{robot.upper()}\n{conditions}; μ = {controller.mu:g}, ν = {controller.nu:g}, "
               f"ε = {controller.epsilon:g}", fontsize=10)
-    ax.legend(loc="lower right", fontsize=7, ncol=2)
+    # Below the axes, where it can cover neither the curve nor the spikes' labels.
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=7.5,
+               bbox_to_anchor=(0.5, 0.01), frameon=False)
     name = figure_name(number, f"twisting_{robot}_torque_deviation")
     save(fig, folder / name)
     return name

@@ -32,7 +32,8 @@ def plot_validation(validation, path) -> Path:
 
     v = validation
     n = len(v.redesigned.run.joints)
-    fig, axes = plt.subplots(2, n, figsize=(4.2 * n, 6.0), squeeze=False, sharex=True)
+    height = 6.0 + LEGEND_ROW_HEIGHT * _legend_rows(v, n)
+    fig, axes = plt.subplots(2, n, figsize=(4.2 * n, height), squeeze=False, sharex=True)
     with closed_on_error(fig):
         d = v.redesigned.run.trace
         c = v.original.run.trace if v.original is not None else None
@@ -64,13 +65,37 @@ def plot_validation(validation, path) -> Path:
             bottom.set_xlabel("time (s)")
             for ax in (top, bottom):
                 ax.grid(True, alpha=0.3)
-        axes[0, 0].legend(fontsize=7, loc="best")
-        axes[1, 0].legend(fontsize=7, loc="best")
+        # One legend for every panel, below them all, where it covers no data.
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        if ct is not None:
+            more, more_labels = axes[1, 0].get_legend_handles_labels()
+            handles.append(more[-1])
+            labels.append(more_labels[-1])
+        rows = _legend_rows(v, n)
+        fig.legend(handles, labels, loc="lower center", ncol=_legend_columns(v, n),
+                   fontsize=8, frameon=False, bbox_to_anchor=(0.5, 0.0))
         ref = v.redesigned.reference
         initial = ", ".join(f"{math.degrees(x):g}" for x in ref.initial)
         targets = ", ".join(f"{math.degrees(x):g}" for x in ref.targets)
         fig.suptitle(f"{v.robot}, {v.controller}: φ ({initial}) → ({targets}) deg in "
                      f"{ref.duration:g} s, gravity on", fontsize=11)
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, LEGEND_ROW_HEIGHT * rows / height, 1, 1))
     save(fig, path, dpi=120)
     return path
+
+
+LEGEND_ROW_HEIGHT = 0.28
+"""Figure height (inches) a row of the legend below the panels takes."""
+
+
+def _legend_entries(v) -> int:
+    return (1 + (v.original is not None) + (v.redesigned.prediction[0].trace is not None)
+            + (v.computed_torque is not None))
+
+
+def _legend_columns(v, n: int) -> int:
+    return min(_legend_entries(v), 2 * n)
+
+
+def _legend_rows(v, n: int) -> int:
+    return math.ceil(_legend_entries(v) / _legend_columns(v, n))
