@@ -9,9 +9,9 @@ URDFs are the bundled ones mutated (attributes set to hostile values,
 elements deleted or duplicated, the file cut short). The contract:
 
 * the exit status is 0, 1 or 2;
-* no traceback on stderr; bad input (exit 2) and a failed run (exit 1) say so in
-  exactly one line on stderr, a failing verdict (exit 1: not decoupled, no
-  match) is the report on stdout;
+* no traceback on stderr; bad input (exit 2), a failed run and a failing verdict
+  (exit 1: diverged, not decoupled, no match) say so in exactly one line on stderr
+  (a verdict's report stays on stdout);
 * bad input (exit 2) writes no file;
 * every example ends in bounded time.
 
@@ -247,11 +247,9 @@ def run_contract(argv, folder: Path):
     stderr = err.getvalue()
     assert status in (0, 1, 2), (argv, status, stderr)
     assert "Traceback" not in stderr and "Error:" not in stderr.split(":")[0], (argv, stderr)
-    if status == 2 or (status == 1 and stderr):
+    if status in (1, 2):  # bad input, or a run or verdict that failed: said in one line
         lines = stderr.strip("\n").split("\n")
         assert len(lines) == 1 and lines[0], (argv, stderr)
-    if status == 1 and not stderr:  # a failing verdict (not decoupled, no match): reported
-        assert out.getvalue().strip(), argv
     if status == 2:
         assert _files(folder) == before, (argv, "bad input wrote",
                                           sorted(map(str, _files(folder) - before)))
