@@ -347,6 +347,7 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
     names_given = {a.name for a in axes}
     if {"plant_inertia", "inertia_ratio"} <= names_given:
         raise InputError("inertia_ratio: give plant_inertia or inertia_ratio, not both")
+    _check_lead_gain(axes, label)
     if spec.samples != 1 and not any(a.random for a in axes):
         raise InputError(f"{label('samples')}: {spec.samples} Monte Carlo samples need a "
                          "random parameter (uniform, normal or lognormal); grids and value "
@@ -361,6 +362,21 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
                     for a in axes})
     return CheckedSpec(spec=normalized, robot=robot, controllers=tuple(resolved),
                        axes=tuple(axes), coupled=coupled)
+
+
+def _check_lead_gain(axes, label) -> None:
+    """lead_gain with a lead_rule that can be "textbook", which computes K0
+    itself (as ``simulate --lead-rule textbook --lead-gain`` is refused)."""
+    by_name = {a.name: a for a in axes}
+    rule, gain = by_name.get("lead_rule"), by_name.get("lead_gain")
+    if rule is None or gain is None:
+        return
+    rules = [rule.value] if rule.distribution is None else \
+        list(getattr(rule.distribution, "values", []))
+    if "textbook" in rules:
+        raise InputError(f"{label('lead_gain')}: does not apply to the textbook lead rule, "
+                         "which computes K0 from the crossover, the phase lead and the design "
+                         "inertia; sweep the paper rule alone to vary it")
 
 
 def _check_counts(spec: SweepSpec, label):
