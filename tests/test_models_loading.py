@@ -328,3 +328,23 @@ def test_actuation_and_coordinate_matrices_follow_the_plant():
                                actuator_map.matrix.T)  # generalized forces = Tᵀ τ_φ
     C = actuator_map.coordinate_matrix(plant)
     np.testing.assert_allclose(C @ [0.1, 0.2, 0.3], [0.1, 0.2, 0.5])
+
+
+WORLD_INERTIAL = ('  <link name="world"{attributes}><inertial><mass value="1"/>'
+                  '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0.01"/>'
+                  '</inertial></link>')
+
+
+def test_an_ignored_links_inertial_is_not_checked(tmp_path):
+    """Drake drops a link marked drake_ignore (pydrake's own Pendulum.urdf has a
+    world link with an unphysical placeholder inertia): so does the check."""
+    urdf = two_link_urdf().replace('  <link name="world"/>',
+                                   WORLD_INERTIAL.format(attributes=' drake_ignore="true"'))
+    assert load_model(write(tmp_path, urdf)).plant.num_positions() == 2
+
+
+def test_the_world_link_may_not_have_an_inertial(tmp_path):
+    urdf = two_link_urdf().replace('  <link name="world"/>', WORLD_INERTIAL.format(attributes=""))
+    with pytest.raises(ModelError, match=r"link 'world' has an <inertial>: the world link is "
+                                         r"Drake's fixed frame"):
+        load_model(write(tmp_path, urdf))

@@ -8,6 +8,7 @@ import pytest
 
 from decoupled.cli import main
 from decoupled.errors import InputError
+from decoupled.models.loading import resolve_path
 from decoupled.sweep.design import SweepDesign
 from decoupled.sweep.distributions import (
     Choices,
@@ -125,7 +126,8 @@ def _spec(**kwargs):
     (_spec(loop="arm", max_wall_time=0.0), r"^max_wall_time: must be a positive number of "
      r"seconds \(inf: no budget\), got 0.0$"),
     (_spec(loop="arm", robot="kr16", parameters={"model": "2r_coupled"}),
-     r"^model '2r_coupled' is not dynamically decoupled \(off diagonal .* --allow-coupled"),
+     r"^model: model '2r_coupled' is not dynamically decoupled \(off diagonal .* "
+     r"--allow-coupled"),
 ])
 def test_bad_specs_are_refused_naming_the_field(spec, message):
     with pytest.raises(InputError, match=message):
@@ -203,6 +205,10 @@ def test_a_coupled_model_runs_as_the_robots_original_or_when_allowed():
     allowed = check_spec(_spec(loop="arm", robot="kr16", allow_coupled=True,
                                parameters={"model": "2r_coupled"}))
     assert allowed.coupled == ("2r_coupled",)
+    # The original given by its path is the original too.
+    path = str(resolve_path("kr16_original"))
+    by_path = check_spec(_spec(loop="arm", robot="kr16", parameters={"model": path}))
+    assert by_path.coupled == (path,)
 
 
 def test_one_controller_may_be_given_without_a_list(tmp_path):
@@ -261,7 +267,7 @@ def test_an_unreadable_file_is_an_input_error(tmp_path):
     (["--allow-coupled"], "--allow-coupled does not apply to the joint loop"),
     # A coupled arm, as validate refuses it.
     (["--loop", "arm", "--set", "model=2r_coupled", "--robot", "kr16"],
-     "error: model '2r_coupled' is not dynamically decoupled (off diagonal"),
+     "error: --set model: model '2r_coupled' is not dynamically decoupled (off diagonal"),
 ])
 def test_the_command_exits_2_with_one_line(tmp_path, capsys, argv, message):
     status = main(["sweep", *argv, "--out", str(tmp_path / "out"), "--no-progress"])

@@ -276,11 +276,14 @@ def _check_inertials(root: ET.Element, path: Path, text: bytes) -> None:
     lines = _inertial_lines(text)
     for link in root.findall("link"):
         inertial = link.find("inertial")
-        if inertial is None:
+        if inertial is None or link.get("drake_ignore") == "true":  # Drake drops the link
             continue
         name = link.get("name", "?")
         line = lines.get(name)
         where = f"{path}: line {line}: link '{name}'" if line else f"{path}: link '{name}'"
+        if name == "world":
+            raise ModelError(f"{where} has an <inertial>: the world link is Drake's fixed "
+                             "frame and cannot have mass properties")
         mass_element = inertial.find("mass")
         mass = _inertial_number(mass_element, "value", where, "mass", "kg")
         inertia_element = inertial.find("inertia")

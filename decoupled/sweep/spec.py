@@ -469,6 +469,7 @@ def _check_models(axes, robot: str, allow_coupled: bool, label: str):
               [axis.value] if axis.distribution is None else axis.distribution.points())
     absolute = {}
     coupled = []
+    original = os.path.realpath(resolve_path(bundled_robot(robot).original))
     for model in models:
         try:
             path = resolve_path(model)
@@ -479,8 +480,8 @@ def _check_models(axes, robot: str, allow_coupled: bool, label: str):
         except InputError as e:
             raise InputError(f"{label}: {e}") from None
         if not report.decoupled:
-            if not allow_coupled and model != bundled_robot(robot).original:
-                raise not_decoupled_error(loaded, report)
+            if not allow_coupled and os.path.realpath(path) != original:
+                raise InputError(f"{label}: {not_decoupled_error(loaded, report)}") from None
             coupled.append(absolute[model])
     if axis is not None:
         if axis.distribution is None:
