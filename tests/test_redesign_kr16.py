@@ -193,6 +193,7 @@ def test_noise_the_design_needs_is_kept_but_not_drawn(original, monkeypatch, tmp
     assert link_3.negligible and not link_3.drawn
     assert link_3.mass == pytest.approx(41.28, rel=1e-3)
     assert link_3.point_masses() == () and link_3.to_dict()["negligible"] is True
+    assert "ellipsoid" not in link_3.to_dict() and "point_masses" not in link_3.to_dict()
     text = result.to_urdf(tmp_path / "kept.urdf").read_text()
     assert 'visual name="decoupled_counterweight' not in _link_text(text, "link_3")
     assert "solver-noise mass is in this link's inertial" in _link_text(text, "link_3")

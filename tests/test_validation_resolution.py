@@ -126,3 +126,14 @@ def test_the_resolution_falls_back_to_an_a_priori_bound(monkeypatch):
     assert arm.resolution == compare._a_priori_resolution(
         arm.reference, arm.design.plant_inertias, 1.0, 1e-6)
     assert v.floored() == [("joint_1_actuator", "ise"), ("joint_2_actuator", "ise")]
+
+
+def test_a_failure_on_a_floored_metric_says_what_it_is_relative_to(capsys):
+    """A coupled arm under MRAC misses its prediction most in an ISE below the
+    resolution: the one-line reason says the difference is relative to it."""
+    from decoupled.cli import main
+
+    assert main(["validate", "2r_coupled", "--allow-coupled", "--controller", "mrac"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "in ISE of joint_2_actuator (relative to its resolution" in err

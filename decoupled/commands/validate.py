@@ -153,8 +153,10 @@ def run(args) -> int:
     from decoupled.validation.compare import METRIC_NAMES
 
     joint, metric = validation.redesigned.largest_difference_at
+    relative_to = " (relative to its resolution: the prediction is below it)" \
+        if (joint, metric) in validation.floored() else ""
     print(one_line(f"decoupled validate: {validation.redesigned.model} does not match its "
                    f"double-integrator prediction within {validation.tolerance:g}: relative "
                    f"difference {validation.largest_difference:.3g} in {METRIC_NAMES[metric]} "
-                   f"of {joint}"), file=sys.stderr)
+                   f"of {joint}{relative_to}"), file=sys.stderr)
     return 1

@@ -24,7 +24,14 @@ from decoupled.errors import InputError, ModelError
 from decoupled.redesign import actuator_maps, conditions, program, pseudo_inertia
 from decoupled.redesign.envelope import Ball
 from decoupled.redesign.regressor import build_regressor, exact_grids
-from decoupled.redesign.result import AddedMass, Attempt, Infeasibility, RedesignResult, Violation
+from decoupled.redesign.result import (
+    HEAVY_DESIGN_FACTOR,
+    AddedMass,
+    Attempt,
+    Infeasibility,
+    RedesignResult,
+    Violation,
+)
 
 OBJECTIVES = ("mass", "inertia")
 ACTUATOR_MAP_CHOICES = ("auto", "identity", "model")
@@ -48,10 +55,11 @@ NOISE_CHECK_SHARE = 0.01
 share of ``decoupled check``'s tolerance (bounded from the reduced system,
 in the 2-norm over every grid row, which bounds each row)."""
 
-DIAGNOSIS_MASS_FACTOR = 10.0
+DIAGNOSIS_MASS_FACTOR = HEAVY_DESIGN_FACTOR
 """Without a user limit, the closest design may add at most this many times
 the arm's moving mass (the violation can keep shrinking as mass grows
-without bound, so the closest design needs a budget to be defined)."""
+without bound, so the closest design needs a budget to be defined): the
+factor above which a feasible design is called heavy."""
 
 MAX_DIAGNOSED_MAPS = 20
 """How many infeasible maps get a closest-design diagnosis (the least

@@ -87,11 +87,17 @@ class AddedMass:
         if ellipsoid is None:
             return document
         combined = self.combined()
-        protrusion = ellipsoid.protrusion(self.envelope)
         document.update({
             "com": self.com.tolist(),
             "inertia_about_com": self.inertia.tolist(),
             "pseudo_inertia": self.pseudo_inertia.tolist(),
+            "link_after": {"mass": combined.mass, "com": combined.com.tolist(),
+                           "inertia_about_com": combined.inertia.tolist()},
+        })
+        if not self.drawn:  # solver noise kept in the inertial: no solid, no point masses
+            return document
+        protrusion = ellipsoid.protrusion(self.envelope)
+        document.update({
             "ellipsoid": {
                 "semi_axes": ellipsoid.semi_axes.tolist(),
                 "drawn_semi_axes": ellipsoid.visual_semi_axes.tolist(),
@@ -102,8 +108,6 @@ class AddedMass:
                 "inside_envelope": protrusion <= 1e-9 * self.envelope.radius,
             },
             "point_masses": [atom.to_dict() for atom in self.point_masses()],
-            "link_after": {"mass": combined.mass, "com": combined.com.tolist(),
-                           "inertia_about_com": combined.inertia.tolist()},
         })
         return document
 

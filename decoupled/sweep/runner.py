@@ -173,7 +173,10 @@ def _stored_chunk_size(folder: Path, identity: str, chunk_size: int | None,
     if not isinstance(manifest, dict) or manifest.get("identity") != identity:
         raise InputError(f"--resume: {folder} holds a different sweep (its spec, columns "
                          "or number of runs differ); choose another --out")
-    stored = int(manifest["chunk_size"])
+    try:
+        stored = int(manifest["chunk_size"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise InputError(f"cannot read {manifest_path}: no valid chunk_size ({e!r})") from None
     if chunk_size is not None and chunk_size != stored:
         raise InputError(f"--chunk-size: the sweep in {folder} was cut into chunks of "
                          f"{stored} runs; resume it with the same (or no) --chunk-size")
