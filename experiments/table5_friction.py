@@ -6,9 +6,8 @@ Usage: python experiments/table5_friction.py [--out DIR] [--jobs N]
 import sys
 
 from decoupled.reproduction.experiment import main
+from decoupled.reproduction.runner import table5_extras
 
 if __name__ == "__main__":
     sys.exit(main(name="table5_friction", description=__doc__.splitlines()[0],
-                  tables=("table5_friction",), extras=(
-        "friction_as_printed", "twisting_euler_2r", "twisting_euler_3r", "twisting_rk3_2r_1e-05",
-        "twisting_rk3_2r_1e-07", "twisting_rk3_3r_1e-05", "twisting_rk3_3r_1e-07")))
+                  tables=("table5_friction",), extras=table5_extras()))

@@ -303,3 +303,22 @@ def test_the_deviation_figures_legend_covers_no_data(tmp_path, monkeypatch, robo
         extent = label.get_window_extent()
         assert box.x0 <= extent.x0 and extent.x1 <= box.x1, label.get_text()
     decoupled.plotting.plt.close(figures[0])
+
+
+@pytest.mark.parametrize("script", ["table2_lead_2r", "table3_lead_3r", "table4_uncertainty",
+                                    "table5_friction", "lqr_section3", "static_figures"])
+def test_each_experiment_script_runs(tmp_path, script):
+    """The scripts in experiments/ run as their README says (table5_friction
+    named extra runs the plan no longer had and ended in a KeyError)."""
+    done = subprocess.run([sys.executable, str(ROOT / "experiments" / f"{script}.py"),
+                           "--out", str(tmp_path / script), "--jobs", "2"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "Traceback" not in done.stderr
+    assert "runs in" in done.stdout
+
+
+def test_an_experiment_naming_an_unknown_task_says_so(tmp_path):
+    with pytest.raises(ValueError, match="x: no such task: nope"):
+        experiment.main(name="x", description="x", extras=("nope",),
+                        argv=["--out", str(tmp_path)])

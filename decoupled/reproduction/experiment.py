@@ -34,7 +34,11 @@ def main(*, name: str, description: str, tables=(), extras=(), figures=(), argv=
         make_folder(out / "figures")
     except InputError as e:
         parser.error(str(e))
-    tasks = [t for t in plan() if (t.kind == "row" and t.row.table in tables)
+    planned = plan()
+    unknown = sorted((set(extras) | set(figures)) - {t.key for t in planned})
+    if unknown:  # a script out of step with the plan: say so, not a KeyError at the end
+        raise ValueError(f"{name}: no such task: {', '.join(unknown)}")
+    tasks = [t for t in planned if (t.kind == "row" and t.row.table in tables)
              or t.key in extras or t.key in figures]
     start = time.perf_counter()
     results = run_all(tasks, out, workers=args.jobs)

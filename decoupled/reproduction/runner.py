@@ -222,6 +222,13 @@ def plan() -> list[Task]:
     return tasks
 
 
+def table5_extras() -> tuple[str, ...]:
+    """The keys of the extra runs Table V's findings use: eq. (29)'s printed
+    friction sign and the twisting rows under other integrators."""
+    return tuple(t.key for t in plan() if t.kind == "run"
+                 and (t.key == "friction_as_printed" or t.key.startswith("twisting_")))
+
+
 def run_task(task: Task, out_dir: Path) -> tuple[str, float, dict]:
     """Runs ``task``, writing its files under ``out_dir``; returns (key, seconds, payload)."""
     start = time.perf_counter()
