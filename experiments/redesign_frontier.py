@@ -17,8 +17,8 @@ hand designs' steel spheres reach one sphere radius further, shown as a bar):
   ``2r_coupled``; ``2r_coupled``'s own frontier is drawn too.
 
 Writes ``frontier.png`` and ``frontier.json`` (every number) into --out and
-prints the table. Exit status 1 if the KR 16 optimum at the hand design's
-radius is not lighter than the hand design.
+prints the table. Exit status 1 if an optimum at a hand design's radius is
+heavier than the hand design (beyond 1e-6: the 2R's hand design is optimal).
 """
 
 from __future__ import annotations
@@ -180,7 +180,9 @@ def main(argv=None) -> int:
               f"{', '.join(f'{i:.4g}' for i in hand['actuator_inertias'])} kg·m²; the optimum "
               f"in a ball of {hand['centre_radius']:.3f} m adds {optimum.total_added_mass:.4g} kg, "
               f"inertias {', '.join(f'{i:.4g}' for i in optimum.actuator_inertias)} kg·m²")
-        ok &= optimum.total_added_mass < hand["added_mass"]
+        # The optimum may equal a hand design that is optimal (the 2R's is) but
+        # never be heavier, beyond the solver's tolerance.
+        ok &= optimum.total_added_mass <= hand["added_mass"] * (1 + 1e-6)
     print(f"\nwrote {out / 'frontier.png'} and {out / 'frontier.json'}")
     return 0 if ok else 1
 

@@ -93,3 +93,17 @@ def test_an_actuator_map_object_in_any_joint_order():
     np.testing.assert_array_equal(result.actuator_map.matrix, [[1, 0, 0], [0, 1, 0], [0, 1, 1]])
     assert result.total_added_mass == pytest.approx(
         redesign("kr16_original", envelope=0.72).total_added_mass, rel=1e-9)
+
+
+def test_the_frontier_experiment_runs(tmp_path):
+    """experiments/redesign_frontier.py runs and finds no optimum heavier than
+    a hand design (it had exited 1 where the 2R optimum equals the hand one)."""
+    import pathlib
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).resolve().parents[1] / "experiments" / "redesign_frontier.py"
+    done = subprocess.run([sys.executable, str(script), "--out", str(tmp_path), "--points", "4"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-1500:] + done.stderr[-1500:]
+    assert (tmp_path / "frontier.json").exists()
