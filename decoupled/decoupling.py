@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 
 import numpy as np
 
@@ -151,8 +152,10 @@ def check_decoupling(plant, actuator_map: ActuatorMap | None = None, *,
 
     ``plant`` is a finalized ``MultibodyPlant`` whose every degree of freedom
     is a revolute joint driven through ``actuator_map`` (None: T = identity
-    over the plant's actuators). ``samples`` configurations (≥ 1, the first
-    one nominal: q = 0, clipped into the joint limits) are drawn uniformly
+    over the plant's actuators), or a ``LoadedModel``, a bundled model's name
+    or a URDF path (then its own actuator map unless one is given).
+    ``samples`` configurations (≥ 1, the first one nominal: q = 0, clipped
+    into the joint limits) are drawn uniformly
     within the joint limits (±π for an unbounded side) with ``seed``.
     Tolerances are relative; see the module docstring.
 
@@ -160,6 +163,15 @@ def check_decoupling(plant, actuator_map: ActuatorMap | None = None, *,
     cannot handle (not finalized, a non-revolute or unactuated degree of
     freedom, an actuator map that does not match).
     """
+    if isinstance(plant, (str, os.PathLike)):  # a bundled model's name or a URDF
+        from decoupled.models.loading import load_model
+
+        plant = load_model(plant)
+    if hasattr(plant, "actuator_map") and hasattr(plant, "plant"):  # a LoadedModel
+        plant, actuator_map = plant.plant, actuator_map or plant.actuator_map
+    if not hasattr(plant, "is_finalized"):
+        raise InputError(f"check_decoupling takes a MultibodyPlant, a loaded model, a "
+                         f"bundled model's name or a URDF path, got {type(plant).__name__}")
     samples = _positive_int(samples, "samples")
     if samples > MAX_SAMPLES:
         raise InputError(f"samples must be at most {MAX_SAMPLES}, got {samples}")

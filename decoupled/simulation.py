@@ -7,7 +7,7 @@ compiled into one C++ system with the same numbers
 
 Integrator: by default each controller's own error-controlled setting
 (:mod:`decoupled.integration`), chosen by a convergence study against an
-independent reference so that ISE, Joule and max torque are within 1e-4.
+independent reference so that ISE, Joule and max torque are within 5e-4 on its loops.
 The reference declares timed events at its switching instants, so steps
 land exactly on them; between them the loop is smooth except for the
 twisting law at zero error, which is continuous but not Lipschitz (error
@@ -153,7 +153,9 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
             defaults to ``plant_inertia``.
         profile: the bang-bang reference; default ``BangBangProfile()``,
             0 → π/2 rad in 1 s.
-        friction: Stribeck coefficients, or None for none.
+        friction: Stribeck coefficients
+            (:class:`decoupled.systems.friction.StribeckParameters`: N·m, N·m·s/rad,
+            rad/s), or None for none.
         duration: simulated time (s); defaults to the profile's tf, over which
             the paper takes its metrics.
         config: Drake ``SimulatorConfig``; defaults to the controller's own
@@ -163,9 +165,9 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
         record: keep per-step signals in ``result.trace``.
         friction_as_printed: add τf as eq. (29) prints it, instead of
             subtracting it (for showing that the printed sign is wrong).
-        max_steps: the step budget (see :func:`advance`).
-        max_wall_time: the wall-time budget (s; see :func:`advance`).
-        engine: "compiled" (the loop's equations as one C++ system) or
+        max_steps: the step budget (see :func:`decoupled.stepping.advance`).
+        max_wall_time: the wall-time budget (s; see :func:`decoupled.stepping.advance`).
+        engine: "compiled" (default: the loop's equations as one C++ system) or
             "diagram" (Drake's Simulator on the JointLoop Diagram itself);
             both take the same steps and give the same numbers
             (:mod:`decoupled.engines`).

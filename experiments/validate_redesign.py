@@ -1,5 +1,5 @@
 """Validate the redesigns on the full multibody dynamics, for both robots and
-all four controllers, and write figures and a summary.
+every controller (lead, LQR, MRAC, twisting, PID), and write figures and a summary.
 
     python experiments/validate_redesign.py --out results/validation
 

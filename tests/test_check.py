@@ -250,3 +250,14 @@ def test_prismatic_joint():
     plant.Finalize()
     with pytest.raises(ModelError, match="joint 'rail' is prismatic"):
         check_decoupling(plant)
+
+
+def test_the_check_takes_a_loaded_model_a_name_or_a_path():
+    from decoupled.models.loading import load_model, resolve_path
+
+    for model in (load_model("kr16_decoupled"), "kr16_decoupled",
+                  resolve_path("kr16_decoupled")):
+        report = check_decoupling(model, samples=20)
+        assert report.decoupled and len(report.actuator_names) == 3
+    with pytest.raises(InputError, match=r"check_decoupling takes a MultibodyPlant, .*got int"):
+        check_decoupling(3)

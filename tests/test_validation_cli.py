@@ -205,7 +205,7 @@ def test_an_original_with_other_actuators_is_refused_before_any_run(capsys, monk
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--duration", "0"], "duration must be positive, got 0.0 s"),
+    (["--duration", "0"], "duration tf must be positive, got 0.0 s"),
     (["--targets", "200"], "target outside the joint limits: joint 'joint_1'"),
     (["--targets", "10", "20", "30"], "targets: got 3 values for 2 actuators"),
     (["--friction-scale", "-1"], "friction scale must be finite and non-negative"),

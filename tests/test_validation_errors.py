@@ -100,7 +100,7 @@ def test_an_initial_position_outside_the_limits():
 
 @pytest.mark.parametrize("duration", [0.0, -1.0, math.inf, math.nan])
 def test_a_non_positive_duration(duration):
-    with pytest.raises(InputError, match="duration must be positive"):
+    with pytest.raises(InputError, match="duration tf must be positive"):
         build_decoupled_loop("2r_decoupled", "lqr", gains="2r", duration=duration)
 
 

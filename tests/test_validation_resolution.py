@@ -137,3 +137,10 @@ def test_a_failure_on_a_floored_metric_says_what_it_is_relative_to(capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "in ISE of joint_2_actuator (relative to its resolution" in err
+
+
+def test_the_options_record_the_gains_used():
+    """With a robot and no gains, validate designs with the robot's paper gains,
+    and says so (it said "2r" for the KR 16)."""
+    result = validate(robot="kr16", options=ValidationOptions(controller="lead"))
+    assert result.to_dict()["options"]["gains"] == "3r"

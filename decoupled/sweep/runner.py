@@ -229,6 +229,9 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
     ``folder/results.parquet`` (see the module docstring).
 
     Args:
+        checked: the sweep, from :func:`decoupled.sweep.check_spec`.
+        folder: where the table, its chunks, ``spec.yaml`` and ``sweep.json``
+            go (created; a relative path is relative to the working folder).
         workers: local processes (default: the CPUs this process may use);
             1 runs in this process.
         scheduler: a ``dask.distributed`` scheduler address (or Client)

@@ -110,7 +110,8 @@ class ValidationOptions:
         controller: a registered controller's name (the paper's gains of
             ``gains`` carried over to each actuator), or controller
             parameters (one for all actuators, or a sequence, one each).
-        gains: "2r" or "3r"/"kr16": whose paper gains; default "2r".
+        gains: "2r" or "3r"/"kr16": whose paper gains; default: those of
+            :func:`validate`'s ``robot`` if given, else "2r".
         flags: controller flag values applied to those gains, keyed as the
             CLI's flags (e.g. {"q": [1e6, 1e4], "r": 0.1}).
         theta_0, theta_f: φ0, φf (rad) per actuator or one for all; default 0 → π/2.
@@ -695,4 +696,4 @@ def validate(model=None, *, original=None, robot: str | None = None,
                                       per_joint_evaluation=per_joint)
     return Validation(robot=robot or redesigned.model, controller=controller,
                       redesigned=redesigned, original=original_arm, computed_torque=ct,
-                      options=options)
+                      options=dataclasses.replace(options, gains=gains.name))  # as used

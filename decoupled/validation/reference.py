@@ -105,7 +105,7 @@ def arm_reference(actuator_map, joint_limits, *, targets: Sequence[float] | floa
     except (TypeError, ValueError):
         raise InputError(f"duration must be a number, got {duration!r}") from None
     if not (math.isfinite(duration) and duration > 0):
-        raise InputError(f"duration must be positive, got {duration} s")
+        raise InputError(f"the motion's duration tf must be positive, got {duration} s")
     names = tuple(actuator_map.names)
     n = len(names)
     phi_f = _per_actuator(targets, n, "targets", DEFAULT_TARGET)
