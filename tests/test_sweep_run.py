@@ -275,3 +275,23 @@ def test_a_figure_that_fails_is_closed():
     with pytest.raises(KeyError, match="ise"):
         figures.robustness_curves(table, "x", "unused.png")
     assert plt.get_fignums() == []
+
+
+def test_a_controller_that_refuses_every_run_is_refused_up_front(tmp_path, capsys):
+    """A fixed value the controller cannot take makes every run invalid: said
+    at once, nothing written; among valid runs a refused one stays a row."""
+    from decoupled.cli import main
+
+    out = tmp_path / "all"
+    assert main(["sweep", "--controller", "twisting", "--set", "nu=500", "--vary",
+                 "plant_inertia=grid:0.3:0.5:3", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and not out.exists()
+    assert "twisting: all 3 of its runs are refused: twisting needs nu > mu" in err
+    mixed = tmp_path / "mixed"
+    assert main(["sweep", "--controller", "twisting", "--vary", "nu=values:500,2000",
+                 "--out", str(mixed), "--no-progress"]) == 0
+    from decoupled.sweep import read_results
+
+    statuses = sorted(read_results(mixed).column("status").to_pylist())
+    assert statuses == ["invalid", "ok"]

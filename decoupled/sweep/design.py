@@ -51,6 +51,11 @@ class SweepDesign:
             start += count
         self.total = start
 
+    def controller_ranges(self) -> list[tuple[str, int, int]]:
+        """(controller, first run, one past its last run), in run order."""
+        return [(controller, offset, offset + len(points) * self.samples)
+                for controller, offset, _, points in self._blocks]
+
     def grid_names(self, controller: str) -> list[str]:
         return next([a.name for a in b[2]] for b in self._blocks if b[0] == controller)
 

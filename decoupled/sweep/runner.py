@@ -222,6 +222,37 @@ class _Written:
                 path.rmdir()
 
 
+def _refuse_a_controller_without_valid_runs(checked: CheckedSpec, design: SweepDesign,
+                                            batch: int = 256) -> None:
+    """InputError, before anything is written, when a controller of a joint
+    sweep would refuse every one of its runs (e.g. a fixed ``nu`` at or below
+    ``mu``), instead of a table whose rows all say ``invalid``. A run that a
+    controller refuses among valid ones stays an ``invalid`` row. Stops at the
+    first valid run of each controller, so it costs one check in the usual case."""
+    if checked.spec.loop != "joint":
+        return
+    from decoupled.sweep.joint import resolve
+
+    built: set = set()
+    for controller, begin, end in design.controller_ranges():
+        reason = None
+        for start in range(begin, end, batch):
+            for row in design.rows(start, min(end, start + batch)):
+                try:
+                    resolve(row, checked.robot, built)
+                except InputError as e:
+                    reason = reason or str(e)
+                    continue
+                reason = None
+                break
+            else:
+                continue
+            break
+        if reason is not None:
+            runs = "its only run is" if end - begin == 1 else f"all {end - begin} of its runs are"
+            raise InputError(f"{controller}: {runs} refused: {reason}")
+
+
 def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
               scheduler=None, resume: bool = False, chunk_size: int | None = None,
               progress: bool = True, connect_timeout: float = 10.0) -> SweepOutcome:
@@ -259,6 +290,7 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
     if isinstance(scheduler, str):
         _check_address(scheduler)
     design = SweepDesign(checked)
+    _refuse_a_controller_without_valid_runs(checked, design)
     total = design.total
     column_types = results_table.columns(checked, _actuators(checked))
     identity = _identity(checked, column_types, total)
