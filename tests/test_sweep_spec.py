@@ -343,3 +343,15 @@ def test_a_controller_without_a_batched_law_needs_the_simulate_engine(monkeypatc
     with pytest.raises(InputError, match="controllers: the plain controller has no batched law"):
         check_spec(_spec(controllers=["plain"]))
     assert check_spec(_spec(controllers=["plain"], engine="simulate")).controllers == ("plain",)
+
+
+def test_a_controller_no_random_parameter_applies_to_runs_each_point_once():
+    checked = check_spec(_spec(controllers=["lqr", "mrac"], samples=5,
+                               parameters={"gamma": "uniform:10:30",
+                                           "plant_inertia": "grid:0.3:0.5:2"}))
+    design = SweepDesign(checked)
+    assert design.controller_ranges() == [("lqr", 0, 2), ("mrac", 2, 12)]
+    rows = design.rows()
+    assert [(r["controller"], r["point"], r["sample"]) for r in rows[:3]] == [
+        ("lqr", 0, 0), ("lqr", 1, 0), ("mrac", 0, 0)]
+    assert len({r["gamma"] for r in rows if r["controller"] == "mrac"}) == 5

@@ -46,15 +46,18 @@ class SweepDesign:
         for controller in checked.controllers:
             grids = [a for a in checked.axes if a.grid and a.applies_to(controller)]
             points = list(itertools.product(*(a.distribution.points() for a in grids)))
-            count = len(points) * self.samples
-            self._blocks.append((controller, start, grids, points))
-            start += count
+            # A controller that no random parameter applies to would run the same
+            # numbers `samples` times over: once is its whole Monte Carlo.
+            samples = self.samples if any(a.random and a.applies_to(controller)
+                                          for a in checked.axes) else 1
+            self._blocks.append((controller, start, grids, points, samples))
+            start += len(points) * samples
         self.total = start
 
     def controller_ranges(self) -> list[tuple[str, int, int]]:
         """(controller, first run, one past its last run), in run order."""
-        return [(controller, offset, offset + len(points) * self.samples)
-                for controller, offset, _, points in self._blocks]
+        return [(controller, offset, offset + len(points) * samples)
+                for controller, offset, _, points, samples in self._blocks]
 
     def grid_names(self, controller: str) -> list[str]:
         return next([a.name for a in b[2]] for b in self._blocks if b[0] == controller)
@@ -63,14 +66,14 @@ class SweepDesign:
         """Rows of runs start .. stop − 1."""
         stop = self.total if stop is None else min(stop, self.total)
         out = []
-        for controller, offset, grids, points in self._blocks:
-            end = offset + len(points) * self.samples
+        for controller, offset, grids, points, samples in self._blocks:
+            end = offset + len(points) * samples
             fixed = {a.name: a.value for a in self.checked.axes
                      if a.distribution is None and a.applies_to(controller)}
             random = [name for name in self._draws
                       if self.checked.axis(name).applies_to(controller)]
             for run in range(max(start, offset), min(stop, end)):
-                point, sample = divmod(run - offset, self.samples)
+                point, sample = divmod(run - offset, samples)
                 row = {"run": run, "controller": controller, "point": point, "sample": sample,
                        **fixed}
                 row.update({a.name: v for a, v in zip(grids, points[point], strict=True)})
