@@ -125,9 +125,18 @@ class SimulationResult:
     parameters: dict
     trace: Trace | None = None
 
+    @property
+    def ise_below_resolution(self) -> bool:
+        """An ISE below zero: ∫e²dt cannot be, so the value is integration
+        error on a tracking error too small for the accuracy (MRAC on its
+        exact design: about 1e-14 rad²·s off a true 1e-17). Only the sign
+        tells it; a tighter ``--accuracy`` or a fixed step resolves it."""
+        return self.ise < 0
+
     def to_dict(self) -> dict:
         out = dataclasses.asdict(self)
         out.pop("trace")
+        out["ise_below_resolution"] = self.ise_below_resolution
         return out
 
 

@@ -322,3 +322,11 @@ def test_an_experiment_naming_an_unknown_task_says_so(tmp_path):
     with pytest.raises(ValueError, match="x: no such task: nope"):
         experiment.main(name="x", description="x", extras=("nope",),
                         argv=["--out", str(tmp_path)])
+
+
+@pytest.mark.parametrize("printed, bound", [(0.0021, 0.5e-4 / 0.0021), (3.6289, 0.5e-4 / 3.6289),
+                                            (0.118, 0.5e-3 / 0.118), (364.0, 0.5 / 364)])
+def test_print_precision_is_half_the_last_printed_digit(printed, bound):
+    from decoupled.reproduction.report import print_precision
+
+    assert print_precision(printed) == pytest.approx(bound)

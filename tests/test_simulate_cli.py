@@ -231,3 +231,21 @@ def test_csv_has_every_step(tmp_path, capsys):
 def test_csv_path_is_checked_before_the_run(tmp_path, capsys):
     assert main(["simulate", "--controller", "lqr", "--csv", str(tmp_path / "x.txt")]) == 2
     assert "must end in .csv" in capsys.readouterr().err
+
+
+def test_a_negative_ise_is_called_what_it_is(capsys):
+    """MRAC on its exact design tracks to ~1e-17 rad²·s, below what its default
+    accuracy resolves: the ISE comes out slightly negative, and is said to be
+    integration error rather than shown as a result."""
+    import json
+
+    from decoupled.cli import main
+
+    assert main(["simulate", "--controller", "mrac", "--json"]) == 0
+    document = json.loads(capsys.readouterr().out)
+    assert document["ise"] < 0 and document["ise_below_resolution"] is True
+    assert main(["simulate", "--controller", "mrac"]) == 0
+    assert "below the integrator's resolution: an ISE cannot be negative" in \
+        capsys.readouterr().out
+    assert main(["simulate", "--controller", "lqr", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["ise_below_resolution"] is False

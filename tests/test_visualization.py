@@ -85,6 +85,9 @@ def test_positions_from_degrees(scenes):
                        [math.pi / 2, 0, -math.pi / 4])
     with pytest.raises(InputError, match=r"has 3 joints .* got 2 value"):
         scene.positions_from_degrees([1, 2])
+    with pytest.raises(InputError, match=r"joint joint_1 at 400 deg is outside its limits "
+                                         r"\[-\d+, \d+\] deg"):
+        scene.positions_from_degrees([400, 0, 0])
     with pytest.raises(InputError, match="must be finite"):
         scene.set_positions([0, math.nan, 0])
 

@@ -111,7 +111,8 @@ def summary(report: DecouplingReport, name: str, path: str, welded_base: str | N
     verdict = "decoupled" if report.decoupled else (
         "NOT decoupled: " + ", ".join(_LABELS[c] for c in report.failed) + " fail")
     lines = [f"{name} ({path})",
-             f"{verdict} ({report.samples} samples, seed {report.seed})"]
+             f"{verdict} ({report.samples} sample{'s' if report.samples != 1 else ''}, seed "
+             f"{report.seed})"]
     if welded_base:
         lines.append(f"note: no joint attached '{welded_base}' to the world; it was welded "
                      "at the origin")

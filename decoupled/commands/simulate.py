@@ -187,7 +187,10 @@ def summary(result, args) -> str:
         "  parameters       " + text.items(p["controller_parameters"]),
         "  design gains     " + text.items(p["gains"]),
         f"  ISE              {result.ise:.6g} rad²·s  (paper's column ∫e²dt / h with "
-        f"h = {result.paper_step:g} s: {result.ise_paper:.6g})",
+        f"h = {result.paper_step:g} s: {result.ise_paper:.6g})"
+        + ("; below the integrator's resolution: an ISE cannot be negative, the tracking "
+           "error is too small for this accuracy (--accuracy, --fixed-step)"
+           if result.ise_below_resolution else ""),
         f"  Joule effect     {result.joule:.6g} N²·m²·s",
         f"  max |torque|     {result.max_torque:.6g} N·m",
         f"  final error      {result.final_error:.3g} rad",

@@ -49,7 +49,7 @@ class MracSpec(ControllerSpec):
     title = "model-reference adaptive control"
     parameters_type = MracParameters
     flags = (
-        Flag("--gamma", ("gamma",), "adaptation gain γ, kg·m²·s³/rad²", ("GAMMA",)),
+        Flag("--gamma", ("gamma",), "adaptation gain γ, kg·m²·s²/rad²", ("GAMMA",)),
         Flag("--lambda", ("lam",), "λ, the reference model's double pole, 1/s", ("LAMBDA",)),
     )
 

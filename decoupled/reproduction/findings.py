@@ -108,8 +108,9 @@ def redesign() -> str:
             f"parse strictly and reject it). The paper's formulas (15)–(17) on Table I give "
             f"actuator inertias ({formula[0]:.4g}, {formula[1]:.4g}, {formula[2]:.4g}) kg·m²; the "
             f"simulated 57.6 is closest to the second, although the text calls it the first "
-            f"link's. Our physically valid redesign (`urdf/kr16_decoupled.urdf`, counterweight "
-            f"pairs, masses {', '.join(f'{m:.4g}' for m in ours.masses)} kg) has actuator "
+            f"link's. Our physically valid redesign (`urdf/kr16_decoupled.urdf`: counterweight "
+            f"pairs, link masses with them {', '.join(f'{m:.4g}' for m in ours.masses)} kg) "
+            f"has actuator "
             f"inertias ({inertias[0]:.4g}, {inertias[1]:.4g}, {inertias[2]:.4g}) kg·m². "
             f"Tables III–V are reproduced at the paper's 57.6 / 72 kg·m², as printed.")
 

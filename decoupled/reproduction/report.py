@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime
+import decimal
 import json
 
 from decoupled import paper
@@ -90,6 +91,13 @@ def build_tables(results: dict) -> tuple[dict, dict]:
                       "defined in report.md",
         "rows": deviation_records(records)}
     return document, records
+
+
+def print_precision(value: float) -> float:
+    """Half a unit in the last printed digit of ``value`` (as the paper's
+    tables.json holds it), relative to it: how far rounding alone may be off."""
+    digits = decimal.Decimal(repr(float(value))).normalize().as_tuple()
+    return 0.5 * 10.0 ** digits.exponent / abs(value)
 
 
 def _g(x: float, digits: int = 5) -> str:
@@ -292,9 +300,10 @@ def build_report(document: dict, records: dict, extras: dict, *, figures: list[s
     margin_at = {phi: margin for phi, _, margin in margins}
     out += ["", "The two rows that differ most in ISE, " + " and ".join(
         f"{r['phase_lead_deg']}° ({percent(r['relative_difference']['ise'])}, "
-        f"{margin_at[float(r['phase_lead_deg'])]:.3g}° of margin)" for r in worst)
-        + ", are among the least damped loops, where a fixed-step integration such as the "
-        "paper's departs most from the exact solution.", ""]
+        f"{margin_at[float(r['phase_lead_deg'])]:.3g}° of margin; printed "
+        f"{r['paper']['ise']:g}, which its rounding alone leaves uncertain by "
+        f"±{100 * print_precision(r['paper']['ise']):.2g} %)" for r in worst)
+        + ", are printed with the fewest significant figures of the table.", ""]
     lqr2 = extras["lqr_2r_section3"]
     out += ["### Section 3.3 LQR on the 2R joint (no printed metrics)", "",
             f"ISE {lqr2['ise_paper']:.5g} (paper convention), Joule {lqr2['joule']:.5g} N²·m²·s, "

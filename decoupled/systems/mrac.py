@@ -27,7 +27,7 @@ from decoupled.systems.scalar import SCALARS, held
 @dataclasses.dataclass(frozen=True)
 class MracParameters:
     """Attributes:
-        gamma: adaptation gain γ (kg·m²·s³/rad²), > 0.
+        gamma: adaptation gain γ (kg·m²·s²/rad²: dÎ/dt = −γ v s with v in rad/s², s in rad/s), > 0.
         lam: λ, the reference model's double pole (1/s), > 0.
     """
 

@@ -129,7 +129,8 @@ class ArmScene:
     def positions_from_degrees(self, values) -> np.ndarray:
         """q from one value per joint in ``joint_names`` order: degrees for a
         revolute joint, metres for a prismatic one. Raises InputError for a
-        wrong count or a joint with several positions (e.g. a ball joint)."""
+        wrong count, a value outside the joint's limits or a joint with several
+        positions (e.g. a ball joint)."""
         plant = self.plant
         values = [float(v) for v in np.atleast_1d(values)]
         joints = [plant.GetJointByName(name, self.model.model_instance)
@@ -143,8 +144,14 @@ class ArmScene:
                              f"({', '.join(self.joint_names)}), got {len(values)} value(s)")
         q = np.zeros(plant.num_positions())
         for joint, value in zip(joints, values):
-            q[joint.position_start()] = (math.radians(value) if joint.type_name() == "revolute"
-                                         else value)
+            position = math.radians(value) if joint.type_name() == "revolute" else value
+            low, high = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+            if not low - 1e-12 <= position <= high + 1e-12:
+                unit, scale = ("deg", math.degrees) if joint.type_name() == "revolute" \
+                    else ("m", float)
+                raise InputError(f"{self.name}: joint {joint.name()} at {value:g} {unit} is "
+                                 f"outside its limits [{scale(low):g}, {scale(high):g}] {unit}")
+            q[joint.position_start()] = position
         return q
 
     @property
