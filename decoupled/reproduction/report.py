@@ -298,12 +298,15 @@ def build_report(document: dict, records: dict, extras: dict, *, figures: list[s
                    f"{percent(table2[int(phi)]['relative_difference']['ise'])} |")
     worst = sorted(table2.values(), key=lambda r: -abs(r["relative_difference"]["ise"]))[:2]
     margin_at = {phi: margin for phi, _, margin in margins}
+    within = all(abs(r["relative_difference"]["ise"]) <= print_precision(r["paper"]["ise"])
+                 for r in worst)
     out += ["", "The two rows that differ most in ISE, " + " and ".join(
         f"{r['phase_lead_deg']}° ({percent(r['relative_difference']['ise'])}, "
         f"{margin_at[float(r['phase_lead_deg'])]:.3g}° of margin; printed "
         f"{r['paper']['ise']:g}, which its rounding alone leaves uncertain by "
         f"±{100 * print_precision(r['paper']['ise']):.2g} %)" for r in worst)
-        + ", are printed with the fewest significant figures of the table.", ""]
+        + (": both differences are within the rounding of the printed values."
+           if within else ": not all of it is the rounding of the printed values."), ""]
     lqr2 = extras["lqr_2r_section3"]
     out += ["### Section 3.3 LQR on the 2R joint (no printed metrics)", "",
             f"ISE {lqr2['ise_paper']:.5g} (paper convention), Joule {lqr2['joule']:.5g} N²·m²·s, "
