@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import errno
+import functools
 import math
 import re
 import stat
@@ -273,16 +274,19 @@ def _check_inertials(root: ET.Element, path: Path, text: bytes) -> None:
     negative principal moment or moments that violate the triangle
     inequality. Drake would only warn (and substitute another inertia) or
     stop with its own wording; this check speaks first."""
-    lines = _inertial_lines(text)
+    lines = functools.cache(lambda: _inertial_lines(text))  # scanned only for a message
     for link in root.findall("link"):
         inertial = link.find("inertial")
         if inertial is None or link.get("drake_ignore") == "true":  # Drake drops the link
             continue
         name = link.get("name", "?")
-        line = lines.get(name)
-        where = f"{path}: line {line}: link '{name}'" if line else f"{path}: link '{name}'"
+
+        def where(name=name) -> str:
+            line = lines().get(name)
+            return f"{path}: line {line}: link '{name}'" if line else f"{path}: link '{name}'"
+
         if name == "world":
-            raise ModelError(f"{where} has an <inertial>: the world link is Drake's fixed "
+            raise ModelError(f"{where()} has an <inertial>: the world link is Drake's fixed "
                              "frame and cannot have mass properties")
         mass_element = inertial.find("mass")
         mass = _inertial_number(mass_element, "value", where, "mass", "kg")
@@ -290,7 +294,7 @@ def _check_inertials(root: ET.Element, path: Path, text: bytes) -> None:
         entries = {key: _inertial_number(inertia_element, key, where, "inertia", "kg·m²")
                    for key in INERTIA_ATTRIBUTES}
         if mass < 0:
-            raise ModelError(f"{where} has a non-physical inertia: negative mass "
+            raise ModelError(f"{where()} has a non-physical inertia: negative mass "
                              f"{mass:g} kg (a mass must be >= 0)")
         inertia = np.array([[entries["ixx"], entries["ixy"], entries["ixz"]],
                             [entries["ixy"], entries["iyy"], entries["iyz"]],
@@ -298,30 +302,32 @@ def _check_inertials(root: ET.Element, path: Path, text: bytes) -> None:
         if mass == 0:
             if np.any(inertia != 0):
                 given = "mass 0 kg" if mass_element is not None else "no <mass> (0 kg)"
-                raise ModelError(f"{where} has a non-physical inertia: {given} but a non-zero "
+                raise ModelError(f"{where()} has a non-physical inertia: {given} but a non-zero "
                                  "rotational inertia (a massless link has none); give its "
                                  "mass, or zero inertia")
             continue
         problem = _inertia_problem(inertia)
         if problem:
-            raise ModelError(f"{where} has a non-physical inertia: {problem}; Drake alone "
+            raise ModelError(f"{where()} has a non-physical inertia: {problem}; Drake alone "
                              "would warn and substitute a different inertia, so the model "
                              "is rejected")
 
 
-def _inertial_number(element, key: str, where: str, tag: str, unit: str) -> float:
+def _inertial_number(element, key: str, where, tag: str, unit: str) -> float:
     """The attribute ``key`` of ``element`` (missing element or attribute: 0,
-    as in Drake's parser), or ModelError if it is not a finite number."""
+    as in Drake's parser), or ModelError, opening with ``where()``, if it is
+    not a finite number."""
     text = None if element is None else element.get(key)
     if text is None:
         return 0.0
     try:
         value = float(text)
     except ValueError:
-        raise ModelError(f"{where}: <{tag} {key}=\"{text}\"> is not a number ({unit})"
+        raise ModelError(f"{where()}: <{tag} {key}=\"{text}\"> is not a number ({unit})"
                          ) from None
     if not math.isfinite(value):
-        raise ModelError(f"{where}: <{tag} {key}=\"{text}\"> is not a finite number ({unit})")
+        raise ModelError(f"{where()}: <{tag} {key}=\"{text}\"> is not a finite number "
+                         f"({unit})")
     return value
 
 
