@@ -233,22 +233,20 @@ def _refuse_a_controller_without_valid_runs(checked: CheckedSpec, design: SweepD
         return
     from decoupled.sweep.joint import resolve
 
+    def rows(begin, end):
+        for start in range(begin, end, batch):
+            yield from design.rows(start, min(end, start + batch))
+
     built: set = set()
     for controller, begin, end in design.controller_ranges():
         reason = None
-        for start in range(begin, end, batch):
-            for row in design.rows(start, min(end, start + batch)):
-                try:
-                    resolve(row, checked.robot, built)
-                except InputError as e:
-                    reason = reason or str(e)
-                    continue
-                reason = None
+        for row in rows(begin, end):
+            try:
+                resolve(row, checked.robot, built)
                 break
-            else:
-                continue
-            break
-        if reason is not None:
+            except InputError as e:
+                reason = reason or str(e)
+        else:
             runs = "its only run is" if end - begin == 1 else f"all {end - begin} of its runs are"
             raise InputError(f"{controller}: {runs} refused: {reason}")
 
@@ -388,14 +386,22 @@ def _run_pool(workers: int, tasks: list, write, bar):
         pool.join()
 
 
-def _check_address(address: str):
-    """InputError unless ``address`` is a Dask scheduler address
-    (SCHEME://HOST:PORT, or HOST:PORT for tcp)."""
+def _distributed():
+    """The ``distributed`` package, or InputError saying how to install it."""
     try:
-        from distributed.comm import get_address_host_port
+        import distributed
     except ImportError:
         raise InputError("--scheduler needs dask.distributed: pip install "
                          "'dask[distributed]'") from None
+    return distributed
+
+
+def _check_address(address: str):
+    """InputError unless ``address`` is a Dask scheduler address
+    (SCHEME://HOST:PORT, or HOST:PORT for tcp)."""
+    _distributed()
+    from distributed.comm import get_address_host_port
+
     try:
         get_address_host_port(address)
     except ValueError as e:
@@ -405,11 +411,7 @@ def _check_address(address: str):
 
 def _connect(scheduler, timeout: float):
     """(A Client of ``scheduler``, whether it is ours to close)."""
-    try:
-        from dask.distributed import Client
-    except ImportError:
-        raise InputError("--scheduler needs dask.distributed: pip install "
-                         "'dask[distributed]'") from None
+    Client = _distributed().Client
     if isinstance(scheduler, Client):
         return scheduler, False
     try:
