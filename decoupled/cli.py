@@ -102,6 +102,12 @@ def one_line(message: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(message))
 
 
+def say(command: str, message: str) -> None:
+    """One line on stderr for ``decoupled COMMAND``: why a result failed, or a
+    warning (bad input goes through the parser's ``error``)."""
+    print(one_line(f"decoupled {command}: {message}"), file=sys.stderr)
+
+
 def _error(progress, message: str) -> None:
     """``message`` on stderr, on a line of its own (the progress line cleared)."""
     if progress is not None:

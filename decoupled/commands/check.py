@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 
 from decoupled.commands.options import add_robot_argument
 from decoupled.decoupling import (
@@ -79,9 +78,9 @@ def run(args) -> int:
                       args.inertia_rtol, args.gravity_rtol))
     if report.decoupled:
         return 0
-    from decoupled.cli import one_line
+    from decoupled.cli import say
 
-    print(one_line(f"decoupled check: {failure_line(report, model.name)}"), file=sys.stderr)
+    say("check", failure_line(report, model.name))
     return 1
 
 

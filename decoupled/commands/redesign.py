@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 
 from decoupled.errors import InputError
 from decoupled.models.bundled import BUNDLED_MODELS
@@ -86,6 +85,7 @@ def parse_envelope(text: str):
 
 
 def run(args) -> int:
+    from decoupled.cli import say
     from decoupled.fileio import check_output_path
     from decoupled.models.loading import load_model
     from decoupled.redesign import design
@@ -134,7 +134,8 @@ def run(args) -> int:
             print(json.dumps({**result.to_dict(), "output": None, "check": None}, indent=2))
         else:
             print(infeasible_summary(result))
-        _stderr(f"no decoupling design: {result.infeasibility.reason}; no URDF written")
+        say("redesign", f"no decoupling design: {result.infeasibility.reason}; no URDF "
+                        "written")
         return 1
 
     report = _write_checked(result, out, args.check_samples)
@@ -144,19 +145,12 @@ def run(args) -> int:
     else:
         print(summary(result, out, report))
     if not report.decoupled:
-        _stderr(f"wrote {out}, but it fails the decoupling check at {report.samples} samples "
-                f"({', '.join(report.failed)})")
+        say("redesign", f"wrote {out}, but it fails the decoupling check at {report.samples} "
+                        f"samples ({', '.join(report.failed)})")
         return 1
     for warning in result.warnings:
-        _stderr(f"warning: {warning}")
+        say("redesign", f"warning: {warning}")
     return 0
-
-
-def _stderr(message: str) -> None:
-    """One line on stderr, prefixed like the command line's errors."""
-    from decoupled.cli import one_line
-
-    print(f"decoupled redesign: {one_line(message)}", file=sys.stderr)
 
 
 def _write_checked(result, out, samples):

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import signal
-import sys
 
 from decoupled.commands.options import add_controller_flags, add_robot_argument
 from decoupled.errors import InputError
@@ -240,7 +239,7 @@ def summary(outcome, *, scheduler: bool) -> str:
 
 
 def run(args) -> int:
-    from decoupled.cli import Terminated, one_line
+    from decoupled.cli import Terminated, say
     from decoupled.sweep.runner import MANIFEST, run_sweep
     from decoupled.sweep.spec import check_spec
 
@@ -255,13 +254,13 @@ def run(args) -> int:
         # what is left and how to finish.
         terminated = isinstance(e, Terminated)
         word = "terminated" if terminated else "interrupted"
-        line = f"decoupled sweep: {word}"
+        line = word
         from pathlib import Path
 
         if (Path(args.out) / MANIFEST).is_file():
             line += (f"; the finished chunks are in {args.out}: rerun with --resume to "
                      "finish the sweep")
-        print(one_line(line), file=sys.stderr)
+        say("sweep", line)
         return 128 + (signal.SIGTERM if terminated else signal.SIGINT)
     figures = []
     if not args.no_figures:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from decoupled.commands.options import (
     add_arm_motion_arguments,
@@ -149,14 +148,14 @@ def run(args) -> int:
             print(f"\nfigure: {args.plot}")
     if validation.matches_prediction:
         return 0
-    from decoupled.cli import one_line
+    from decoupled.cli import say
     from decoupled.validation.compare import METRIC_NAMES
 
     joint, metric = validation.redesigned.largest_difference_at
     relative_to = " (relative to its resolution: the prediction is below it)" \
         if (joint, metric) in validation.floored() else ""
-    print(one_line(f"decoupled validate: {validation.redesigned.model} does not match its "
-                   f"double-integrator prediction within {validation.tolerance:g}: relative "
-                   f"difference {validation.largest_difference:.3g} in {METRIC_NAMES[metric]} "
-                   f"of {joint}{relative_to}"), file=sys.stderr)
+    say("validate", f"{validation.redesigned.model} does not match its double-integrator "
+                    f"prediction within {validation.tolerance:g}: relative difference "
+                    f"{validation.largest_difference:.3g} in {METRIC_NAMES[metric]} of "
+                    f"{joint}{relative_to}")
     return 1
