@@ -104,15 +104,22 @@ def _g(x: float, digits: int = 5) -> str:
     return f"{x:.{digits}g}"
 
 
+def _metric_cells(r: dict) -> list[str]:
+    """Paper, ours and Δ of each metric of a tables.json row (ISE in the
+    paper's convention)."""
+    cells = []
+    for m in METRICS:
+        ours = r["ise_paper"] if m == "ise" else r[m]
+        cells += [_g(r["paper"][m]), _g(ours), percent(r["relative_difference"][m])]
+    return cells
+
+
 def metric_table(rows: list[dict], id_header: list[str], id_fields: list[str]) -> list[str]:
     header = id_header + ["ISE paper", "ISE ours", "Δ", "Joule paper", "Joule ours", "Δ",
                           "MT paper", "MT ours", "Δ", "within tol."]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:
-        cells = [str(r[f]) for f in id_fields]
-        for m in METRICS:
-            ours = r["ise_paper"] if m == "ise" else r[m]
-            cells += [_g(r["paper"][m]), _g(ours), percent(r["relative_difference"][m])]
+        cells = [str(r[f]) for f in id_fields] + _metric_cells(r)
         cells.append("yes" if r["within_tolerance"] else "**no: " + ", ".join(
             r["outside_tolerance"]) + "**")
         lines.append("| " + " | ".join(cells) + " |")
@@ -166,10 +173,7 @@ def summary_markdown(document: dict) -> str:
               "| MT paper | ours | Δ |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for key, suffix in (("table4_uncertainty", ""), ("table5_friction", " + friction")):
         for r in document[key]["rows"]:
-            cells = [r["robot"], r["controller"] + suffix]
-            for m in METRICS:
-                ours = r["ise_paper"] if m == "ise" else r[m]
-                cells += [_g(r["paper"][m]), _g(ours), percent(r["relative_difference"][m])]
+            cells = [r["robot"], r["controller"] + suffix] + _metric_cells(r)
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
