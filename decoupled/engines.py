@@ -5,7 +5,11 @@
 * ``"compiled"`` (the default of :func:`decoupled.simulation.simulate`): the
   same equations as one C++ system (:class:`decoupled.compiled.CompiledLoop`),
   which takes the same steps and gives the same results to the last bit, 3–5×
-  faster.
+  faster;
+* ``"native"``: the same equations compiled to machine code and integrated
+  by Drake's integrator algorithms rewritten in C
+  (:class:`decoupled.compiled.native.NativeLoop`): the compiled engine's
+  steps and numbers (to 1e-9), faster again; needs a C compiler.
 
 Both return a :class:`LoopRun`; both advance through
 :func:`decoupled.stepping.advance` (step budget, minimum step, finite state).
@@ -34,7 +38,7 @@ from decoupled.stepping import (
     advance,
 )
 
-ENGINES = ("compiled", "diagram")
+ENGINES = ("compiled", "diagram", "native")
 
 STALE_CACHE_SCHEMES = ("runge_kutta5", "bogacki_shampine3")
 """Integrators that, in drake 1.51.1, restart a rejected error-controlled step
@@ -88,7 +92,8 @@ def run_loop(loop, *, engine: str = "compiled", duration: float, config: Simulat
         InputError: on an unknown engine, or a loop that cannot be compiled.
         SimulationError: as :func:`decoupled.stepping.advance`.
     """
-    run = {"compiled": _run_compiled, "diagram": _run_diagram}[check_engine(engine)]
+    run = {"compiled": _run_compiled, "diagram": _run_diagram,
+           "native": _run_native}[check_engine(engine)]
     return run(loop, duration=duration, config=config, record=record, max_steps=max_steps,
                max_wall_time=max_wall_time,
                what=what)
@@ -184,6 +189,31 @@ def _run_compiled(loop, *, duration, config, record, max_steps, max_wall_time,
                    wall_time=wall_time, signals=signals, **_statistics(simulator))
 
 
+def _run_native(loop, *, duration, config, record, max_steps, max_wall_time,
+                what) -> LoopRun:
+    from decoupled.compiled.native import NativeLoop, NativeSimulator
+
+    native = NativeLoop(loop, record=record)
+    simulator = NativeSimulator(native, config)
+    wall_time = advance(simulator, duration, max_steps=max_steps,
+                        max_wall_time=max_wall_time, what=what,
+                        check=DivergenceBound(loop.profile, _compiled_errors(native, "state")))
+    context = simulator.get_context()
+    signals = None
+    if record:
+        times, data = simulator.signals()
+        signals, row = {"time": times.copy()}, 0
+        for port in RECORDED:
+            size = loop.GetOutputPort(port).size()
+            signals[port] = data[row:row + size].copy()
+            row += size
+    values = native.values(context, ("ise", "joule", "tracking_error"))
+    return LoopRun(ise=float(values["ise"][0]), joule=float(values["joule"][0]),
+                   max_torque=native.max_torque(simulator),
+                   final_error=float(values["tracking_error"][0]),
+                   wall_time=wall_time, signals=signals, **_statistics(simulator))
+
+
 @dataclasses.dataclass(frozen=True)
 class ArmRun:
     """What one run of an arm's closed loop gives (n actuators, N steps; SI units).
@@ -218,7 +248,10 @@ def run_arm_loop(loop, *, engine: str = "compiled", horizon: float,
                  max_wall_time: float = DEFAULT_MAX_WALL_TIME, what: str) -> ArmRun:
     """Runs an arm's closed loop (an ArmLoop, or with the "diagram" engine any
     ArmDiagram) from rest at its reference's φ0 over [0, horizon] (s)."""
-    run = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}[check_engine(engine)]
+    if check_engine(engine) == "native":
+        raise InputError("the native engine runs one joint's loop; an arm's loop runs on "
+                         "the compiled or the diagram engine")
+    run = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}[engine]
     return run(loop, horizon=horizon, config=config, max_steps=max_steps,
                max_wall_time=max_wall_time, what=what)
 

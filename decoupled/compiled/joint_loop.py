@@ -37,6 +37,28 @@ from decoupled.systems.metrics import peak_magnitude
 RECORDED = ("state", "desired_state", "control")
 
 
+def flat_equations(loop: Diagram, recorded) -> tuple[FlatDiagram, object, np.ndarray, tuple]:
+    """(the loop's FlatDiagram, its bang-bang profile, the expressions of its
+    output ports ``recorded`` stacked, ``recorded``): the reference in closed
+    form instead of the BangBangSource.
+
+    Raises:
+        InputError: unless the loop has exactly one BangBangSource, or if a
+            subsystem cannot be flattened.
+    """
+    sources = [s for s in loop.GetSystems() if isinstance(s, BangBangSource)]
+    if len(sources) != 1:
+        raise InputError(f"a compiled loop needs exactly one BangBangSource, "
+                         f"'{loop.get_name()}' has {len(sources)}")
+    profile = sources[0].profile
+    time = Variable("t")
+    flat = FlatDiagram(loop, time=time,
+                       substitutes={sources[0]: bang_bang_expressions(profile, time)})
+    recorded = tuple(recorded)
+    signals = np.concatenate([flat.output(name) for name in recorded])
+    return flat, profile, signals, recorded
+
+
 class CompiledLoop(Diagram):
     """The equations of ``loop`` as one C++ system, with its events and torque log.
 
@@ -55,19 +77,11 @@ class CompiledLoop(Diagram):
 
     def __init__(self, loop: Diagram, *, record: bool = False):
         super().__init__()
-        sources = [s for s in loop.GetSystems() if isinstance(s, BangBangSource)]
-        if len(sources) != 1:
-            raise InputError(f"a compiled loop needs exactly one BangBangSource, "
-                             f"'{loop.get_name()}' has {len(sources)}")
-        profile = sources[0].profile
-        time = Variable("t")
-        flat = FlatDiagram(loop, time=time,
-                           substitutes={sources[0]: bang_bang_expressions(profile, time)})
-        self._recorded = RECORDED if record else ("control",)
-        signals = np.concatenate([flat.output(name) for name in self._recorded])
+        flat, profile, signals, self._recorded = flat_equations(
+            loop, RECORDED if record else ("control",))
         builder = DiagramBuilder()
         self._equations = builder.AddNamedSystem("equations", SymbolicVectorSystem(
-            time=time, state=list(flat.state),
+            time=flat.time, state=list(flat.state),
             dynamics=[bounded(d) for d in flat.dynamics],
             output=list(signals)))
         # Timed events at k·tf/2 put step boundaries on the switches, as the

@@ -1,0 +1,247 @@
+/* The integration loop of decoupled's "native" engine (decoupled/compiled/native.py).
+ *
+ * Included after the generated code, which defines
+ *   NX, NS                      state and logged-signal sizes,
+ *   derivatives(p, t, x, xdot)  the loop's equations ẋ = f(t, x),
+ *   signals(p, t, x, y)         what is logged at every step.
+ *
+ * advance_to() is Drake's Simulator::AdvanceTo for this one system, written
+ * after drake/systems/analysis (IntegratorBase::IntegrateNoFurtherThanTime,
+ * StepOnceErrorControlledAtMost, CalcAdjustedStepSize, the RungeKutta3 and
+ * RungeKutta5 steps, ExplicitEuler): the same stage formulas in the same
+ * order, the same step-size control and the same step boundaries (the
+ * timed events at k * event_period and the boundary time), so that the two
+ * take the same steps and give the same numbers.
+ */
+#include <math.h>
+
+enum { T, IDEAL, STEPS, EVALS, MAX_STEP, ACCURACY, MIN_STEP, SCHEME, FIXED, EVENT_PERIOD,
+       FAILED_STEP, LOGGED, NUM_SETTINGS };
+enum { OK = 0, LOG_FULL = -1, BELOW_MINIMUM = -2, NEAR_ZERO = -3 };
+
+/* xc1 and the error estimate of one step of size h from (t0, x0). */
+static void step_rk3(const double* p, double* s, double t0, const double* x0, double h,
+                     double* x1, double* err) {
+  double k0[NX], ka[NX], xs[NX];
+  derivatives(p, t0, x0, k0);
+  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (h / 2) * k0[i];
+  derivatives(p, t0 + h / 2, xs, ka);
+  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (-h) * k0[i] + (2 * h) * ka[i];
+  double kb[NX];
+  derivatives(p, t0 + h, xs, kb);
+  const double h6 = h / 6.0;
+  for (int i = 0; i < NX; ++i) {
+    x1[i] = x0[i] + h6 * k0[i] + (4 * h6) * ka[i] + h6 * kb[i];
+    err[i] = fabs(x0[i] + h * ka[i] - x1[i]);
+  }
+  s[EVALS] += 3;
+}
+
+static void step_rk5(const double* p, double* s, double t0, const double* x0, double h,
+                     double* x1, double* err) {
+  static const double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45,
+                      a42 = -56.0 / 15, a43 = 32.0 / 9, a51 = 19372.0 / 6561,
+                      a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
+                      a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247,
+                      a64 = 49.0 / 176, a65 = -5103.0 / 18656, a71 = 35.0 / 384,
+                      a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784,
+                      a76 = 11.0 / 84, d1 = 5179.0 / 57600, d3 = 7571.0 / 16695,
+                      d4 = 393.0 / 640, d5 = -92097.0 / 339200, d6 = 187.0 / 2100,
+                      d7 = 1.0 / 40;
+  double k1[NX], k2[NX], k3[NX], k4[NX], k5[NX], k6[NX], k7[NX], xs[NX];
+  /* k1 is evaluated again, not taken from the last step's k7: the values are
+     the same, and so is the count of evaluations Drake reports. */
+  derivatives(p, t0, x0, k1);
+  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (a21 * h) * k1[i];
+  derivatives(p, t0 + (1.0 / 5) * h, xs, k2);
+  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (a31 * h) * k1[i] + (a32 * h) * k2[i];
+  derivatives(p, t0 + (3.0 / 10) * h, xs, k3);
+  for (int i = 0; i < NX; ++i)
+    xs[i] = x0[i] + (a41 * h) * k1[i] + (a42 * h) * k2[i] + (a43 * h) * k3[i];
+  derivatives(p, t0 + (4.0 / 5) * h, xs, k4);
+  for (int i = 0; i < NX; ++i)
+    xs[i] = x0[i] + (a51 * h) * k1[i] + (a52 * h) * k2[i] + (a53 * h) * k3[i] +
+            (a54 * h) * k4[i];
+  derivatives(p, t0 + (8.0 / 9) * h, xs, k5);
+  for (int i = 0; i < NX; ++i)
+    xs[i] = x0[i] + (a61 * h) * k1[i] + (a62 * h) * k2[i] + (a63 * h) * k3[i] +
+            (a64 * h) * k4[i] + (a65 * h) * k5[i];
+  derivatives(p, t0 + h, xs, k6);
+  for (int i = 0; i < NX; ++i)
+    x1[i] = x0[i] + (a71 * h) * k1[i] + (a73 * h) * k3[i] + (a74 * h) * k4[i] +
+            (a75 * h) * k5[i] + (a76 * h) * k6[i];
+  derivatives(p, t0 + h, x1, k7);
+  for (int i = 0; i < NX; ++i) {
+    double e = 0.0;
+    e = e + ((a71 - d1) * h) * k1[i];
+    e = e + ((a73 - d3) * h) * k3[i];
+    e = e + ((a74 - d4) * h) * k4[i];
+    e = e + ((a75 - d5) * h) * k5[i];
+    e = e + ((a76 - d6) * h) * k6[i];
+    e = e + ((-d7) * h) * k7[i];
+    err[i] = fabs(e);
+  }
+  s[EVALS] += 7;
+}
+
+static void step_euler(const double* p, double* s, double t0, const double* x0, double h,
+                       double* x1) {
+  double k[NX];
+  derivatives(p, t0, x0, k);
+  for (int i = 0; i < NX; ++i) x1[i] = x0[i] + h * k[i];
+  s[EVALS] += 1;
+}
+
+static void take_step(const double* p, double* s, double t0, const double* x0, double h,
+                      double* x1, double* err) {
+  const int scheme = (int)s[SCHEME];
+  if (scheme == 5) step_rk5(p, s, t0, x0, h, x1, err);
+  else if (scheme == 3) step_rk3(p, s, t0, x0, h, x1, err);
+  else step_euler(p, s, t0, x0, h, x1);
+}
+
+static double working_minimum(const double* s, double t) {
+  const double smart = fmax(1e-14, fabs(t) * 1e-14);
+  return fmax(smart, s[MIN_STEP]);
+}
+
+/* CalcAdjustedStepSize: (succeeded, next step size); < 0 on a minimum-step violation. */
+static int adjust(const double* s, double t, double err, double taken, int* at_minimum,
+                  double* next) {
+  const int order = (int)s[SCHEME];
+  const double accuracy = s[ACCURACY];
+  double h;
+  if (isnan(err) || isinf(err)) {
+    *next = 0.1 * taken;
+    return 0;
+  }
+  h = err == 0 ? 5.0 * taken : 0.9 * taken * pow(accuracy / err, 1.0 / order);
+  if (h > taken) {
+    *at_minimum = 0;
+    if (h < 1.2 * taken) h = taken;
+  }
+  if (h < taken && *at_minimum) {
+    *next = taken;
+    return 1;
+  }
+  if (h < taken) {
+    if (err <= accuracy) h = taken;
+    else h = fmin(h, 0.9 * taken);
+  }
+  h = fmin(h, 5.0 * taken);
+  h = fmax(h, 0.1 * taken);
+  if (!isnan(s[MAX_STEP])) h = fmin(h, s[MAX_STEP]);
+  const double minimum = working_minimum(s, t);
+  if (h < minimum && h < taken) {
+    *next = h;
+    return BELOW_MINIMUM;
+  }
+  h = fmax(h, minimum);
+  if (h == minimum) {
+    *at_minimum = 1;
+    if (h < taken) {
+      *next = h;
+      return 0;
+    }
+  }
+  *next = h;
+  return h >= taken;
+}
+
+/* StepOnceErrorControlledAtMost(h_max): 1 if the step taken was h_max, 0 if
+   shorter, or an error code. x and s[T] are advanced. */
+static int error_controlled_step(const double* p, double* s, double* x, double h_max) {
+  const double t0 = s[T];
+  double x1[NX], err[NX];
+  double h = isnan(s[IDEAL]) ? 0.1 * s[MAX_STEP] : s[IDEAL];
+  int at_minimum = 0;
+  for (;;) {
+    int limited = 0;
+    if (h_max < 0.95 * h) {
+      limited = 1;
+      h = h_max;
+    } else if (h_max < 1.001 * h) {
+      h = h_max;
+    }
+    h = fmin(h, s[MAX_STEP]);
+    take_step(p, s, t0, x, h, x1, err);
+    double norm = 0.0;
+    int not_a_number = 0;
+    for (int i = 0; i < NX; ++i) {
+      if (isnan(err[i])) not_a_number = 1;
+      else if (err[i] > norm) norm = err[i];
+    }
+    if (not_a_number) norm = NAN;
+    double next;
+    /* the working minimum at the context's time, t0 + h after the step */
+    const int succeeded = adjust(s, t0 + h, norm, h, &at_minimum, &next);
+    if (succeeded < 0) {
+      s[FAILED_STEP] = next;
+      return succeeded;
+    }
+    if (succeeded) {
+      if (!limited) s[IDEAL] = next;
+      for (int i = 0; i < NX; ++i) x[i] = x1[i];
+      s[T] = t0 + h;
+      return h == h_max;
+    }
+    h = next;
+  }
+}
+
+static void log_step(const double* p, const double* s, const double* x, double* log_t,
+                     double* log_y, long n) {
+  log_t[n] = s[T];
+  signals(p, s[T], x, log_y + n * NS);
+}
+
+/* Logs the initial sample (Simulator::Initialize's per-step publish). */
+long initialize(const double* p, double* x, double* s, double* log_t, double* log_y) {
+  s[IDEAL] = NAN;
+  log_step(p, s, x, log_t, log_y, 0);
+  s[LOGGED] = 1;
+  return OK;
+}
+
+/* Advances to `boundary`, logging after every step (s[LOGGED] samples so
+   far); returns OK, LOG_FULL (the log needs room: call again with more, the
+   run goes on where it stopped), or an error code (the time and state stay
+   at the last step). */
+long advance_to(const double* p, double* x, double* s, double boundary, double* log_t,
+                double* log_y, long capacity) {
+  while (s[T] < boundary) {
+    if ((long)s[LOGGED] >= capacity) return LOG_FULL;
+    const double t0 = s[T];
+    /* IntegrateNoFurtherThanTime(publish = the next timed event, update = ∞,
+       boundary). */
+    const double period = s[EVENT_PERIOD];
+    double event = period > 0 ? (floor(t0 / period) + 1.0) * period : INFINITY;
+    while (event <= t0) event += period;
+    double target = event;
+    int reached_boundary = 0;
+    if (boundary < target) {
+      target = boundary;
+      reached_boundary = 1;
+    }
+    const double max_h = s[MAX_STEP];
+    if ((reached_boundary && t0 + max_h < target) ||
+        (!reached_boundary && t0 + max_h * 1.01 < target))
+      target = t0 + max_h;
+    const double h = target - t0;
+    int full_step = 1;
+    if (s[FIXED] != 0) {
+      double x1[NX], err[NX];
+      take_step(p, s, t0, x, h, x1, err);
+      for (int i = 0; i < NX; ++i) x[i] = x1[i];
+      s[T] = t0 + h;
+    } else {
+      full_step = error_controlled_step(p, s, x, h);
+      if (full_step < 0) return full_step;
+    }
+    s[STEPS] += 1;
+    if (full_step || s[T] >= target) s[T] = target;
+    log_step(p, s, x, log_t, log_y, (long)s[LOGGED]);
+    s[LOGGED] += 1;
+  }
+  return OK;
+}
