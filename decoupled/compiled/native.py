@@ -25,12 +25,13 @@ import hashlib
 import math
 import os
 import pathlib
+import re
 import shutil
 import subprocess
 import tempfile
 
 import numpy as np
-from pydrake.symbolic import ExpressionKind, Formula, FormulaKind
+from pydrake.symbolic import Expression, Variable, Variables
 
 from decoupled.compiled.guards import bounded
 from decoupled.compiled.joint_loop import RECORDED, flat_equations
@@ -40,9 +41,10 @@ from decoupled.systems.metrics import peak_magnitude
 SCHEMES = {"explicit_euler": 1, "runge_kutta3": 3, "runge_kutta5": 5}
 """The integrators the native engine has (Drake's names) and their codes."""
 
-FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off")
+FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno")
 """``-ffp-contract=off``: no fused multiply-adds, which would round
-differently from Drake's arithmetic."""
+differently from Drake's arithmetic; ``-fno-math-errno``: the math functions
+are pure (no errno), so repeated calls are computed once."""
 
 _INTEGRATOR = pathlib.Path(__file__).with_name("native_integrator.c")
 _SETTINGS = ("T", "IDEAL", "STEPS", "EVALS", "MAX_STEP", "ACCURACY", "MIN_STEP", "SCHEME",
@@ -50,122 +52,115 @@ _SETTINGS = ("T", "IDEAL", "STEPS", "EVALS", "MAX_STEP", "ACCURACY", "MIN_STEP",
 _S = {name: i for i, name in enumerate(_SETTINGS)}
 _LOG_FULL, _BELOW_MINIMUM = -1, -2
 
-_COMPARISONS = {FormulaKind.Lt: "<", FormulaKind.Leq: "<=", FormulaKind.Gt: ">",
-                FormulaKind.Geq: ">=", FormulaKind.Eq: "==", FormulaKind.Neq: "!="}
-_UNARY = {ExpressionKind.Abs: "fabs", ExpressionKind.Exp: "exp", ExpressionKind.Log: "log",
-          ExpressionKind.Sqrt: "sqrt", ExpressionKind.Sin: "sin", ExpressionKind.Cos: "cos",
-          ExpressionKind.Tan: "tan", ExpressionKind.Asin: "asin", ExpressionKind.Acos: "acos",
-          ExpressionKind.Atan: "atan", ExpressionKind.Sinh: "sinh",
-          ExpressionKind.Cosh: "cosh", ExpressionKind.Tanh: "tanh",
-          ExpressionKind.Ceil: "ceil", ExpressionKind.Floor: "floor"}
+_FUNCTIONS = {name: name for name in ("pow", "exp", "log", "sqrt", "sin", "cos", "tan",
+                                       "asin", "acos", "atan", "atan2", "sinh", "cosh",
+                                       "tanh", "ceil", "floor")}
+_FUNCTIONS.update({"abs": "fabs", "max": "drake_max", "min": "drake_min"})
+_INNERMOST = re.compile(r"(?<![A-Za-z0-9_])([A-Za-z_][A-Za-z0-9_]*)?\(([^()]*)\)")
+_NUMBER = re.compile(r"(?<![A-Za-z0-9_.\[])(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)"
+                     r"(?![A-Za-z0-9_.])")
+_PRELUDE = """#include <math.h>
+/* std::max and std::min, which Drake's max and min are: unlike fmax and fmin
+   they return the first argument when a comparison with NaN fails. */
+static inline double drake_max(double a, double b) { return a < b ? b : a; }
+static inline double drake_min(double a, double b) { return b < a ? b : a; }
+"""
 
 
-class _CWriter:
-    """C statements computing expressions, each subexpression once.
+class _Translation:
+    """Expressions as C statements, from Drake's printed form of them.
 
-    Numbers become parameters ``p[k]`` (:attr:`constants`), so the code
-    depends on the loop's structure only. Operations are written in the
-    order Drake's ``Expression::Evaluate`` performs them (sums and products
-    folded left from their constant; ``min``/``max`` as ``std::min``/``std::max``,
-    which differ from C's ``fmin``/``fmax`` on NaN).
+    ``Expression.to_string`` is exact: every number is printed to 17
+    significant digits (it reads back as the same double), sums and products
+    in the order ``Evaluate`` folds them, every compound term in parentheses
+    or as ``f(...)``, and ``if (c) then a else b``, ``and``, ``or``, ``max``,
+    ``min``, ``abs`` map one to one onto C. Innermost parentheses are
+    replaced by temporaries, pass by pass, each distinct one computed once
+    (``const double v3 = ...;``); numbers become parameters ``p[k]``, so the
+    code depends on the loop's structure only and one library serves every
+    parameter value. Unlike Drake's ``if_then_else``, both branches are
+    computed (without side effects; the one not taken is unused).
     """
 
-    def __init__(self, names: dict):
-        self._names = names        # Variable id -> C expression
+    def __init__(self):
         self.constants: list[float] = []
         self.lines: list[str] = []
-        self._memo: dict[str, str] = {}
+        self._memo: dict[tuple, str] = {}
 
-    def _constant(self, value: float) -> str:
-        self.constants.append(float(value))
+    def _constant(self, match) -> str:
+        self.constants.append(float(match.group(0)))
         return f"p[{len(self.constants) - 1}]"
 
-    def _let(self, code: str) -> str:
-        name = f"v{len(self._memo)}"
-        self.lines.append(f"  const double {name} = {code};")
-        return name
+    def _c(self, text: str) -> str:
+        if text.startswith("if "):
+            text = text[3:].replace(" then ", " ? ").replace(" else ", " : ")
+        text = text.replace(" and ", " && ").replace(" or ", " || ")
+        return _NUMBER.sub(self._constant, text)
 
-    def expression(self, e) -> str:
-        if isinstance(e, (float, int)):
-            return self._constant(e)
-        kind = e.get_kind()
-        if kind == ExpressionKind.Constant:
-            return self._constant(e.Evaluate())
-        if kind == ExpressionKind.Var:
-            (variable,) = e.GetVariables()
-            name = self._names.get(variable.get_id())
+    def _innermost(self, match) -> str:
+        name, inside = match.groups()
+        key = (name, inside)
+        temporary = self._memo.get(key)
+        if temporary is None:
             if name is None:
-                raise InputError(f"the loop's equations use {variable.get_name()!r}, "
-                                 "which is neither the time nor a state")
-            return name
-        key = e.to_string()
-        if key not in self._memo:
-            self._memo[key] = self._let(self._operation(kind, e.Unapply()[1]))
-        return self._memo[key]
+                code = f"({self._c(inside)})"
+            elif name in _FUNCTIONS:
+                code = f"{_FUNCTIONS[name]}({self._c(inside)})"
+            else:
+                raise InputError(f"the native engine cannot compile the function {name!r} "
+                                 "in the loop's equations")
+            temporary = self._memo[key] = f"v{len(self._memo)}"
+            self.lines.append(f"  const double {temporary} = {code};")
+        return temporary
 
-    def _operation(self, kind, args) -> str:
-        x = self.expression
-        if kind == ExpressionKind.Add:
-            return " + ".join(x(a) for a in args)
-        if kind == ExpressionKind.Mul:
-            return " * ".join(x(a) for a in args)
-        if kind == ExpressionKind.Div:
-            return f"{x(args[0])} / {x(args[1])}"
-        if kind == ExpressionKind.Pow:
-            return f"pow({x(args[0])}, {x(args[1])})"
-        if kind == ExpressionKind.Min:
-            a, b = x(args[0]), x(args[1])
-            return f"({b} < {a} ? {b} : {a})"
-        if kind == ExpressionKind.Max:
-            a, b = x(args[0]), x(args[1])
-            return f"({a} < {b} ? {b} : {a})"
-        if kind == ExpressionKind.Atan2:
-            return f"atan2({x(args[0])}, {x(args[1])})"
-        if kind == ExpressionKind.IfThenElse:
-            condition = self.formula(args[0])
-            # Both branches are computed (no side effects, one of them unused).
-            return f"({condition}) ? {x(args[1])} : {x(args[2])}"
-        if kind in _UNARY:
-            return f"{_UNARY[kind]}({x(args[0])})"
-        raise InputError(f"the native engine cannot compile an expression of kind {kind}")
+    def __call__(self, printed: str) -> str:
+        """C for ``printed`` (temporaries appended to :attr:`lines`)."""
+        while "(" in printed:
+            printed, count = _INNERMOST.subn(self._innermost, printed)
+            if count == 0:
+                raise InputError("the native engine cannot read the loop's expression "
+                                 f"{printed[:60]!r}")
+        return self._c(printed.strip())
 
-    def formula(self, f: Formula) -> str:
-        kind = f.get_kind()
-        args = f.Unapply()[1]
-        if kind in _COMPARISONS:
-            return f"{self.expression(args[0])} {_COMPARISONS[kind]} {self.expression(args[1])}"
-        if kind in (FormulaKind.And, FormulaKind.Or):
-            joint = " && " if kind == FormulaKind.And else " || "
-            return joint.join(f"({self.formula(a)})" for a in args)
-        if kind == FormulaKind.Not:
-            return f"!({self.formula(args[0])})"
-        if kind == FormulaKind.True_:
-            return "1"
-        if kind == FormulaKind.False_:
-            return "0"
-        raise InputError(f"the native engine cannot compile a condition of kind {kind}")
-
-    def function(self, name: str, outputs, target: str) -> str:
-        """A C function ``name(p, t, x, target)`` writing ``outputs``."""
+    def function(self, name: str, printed, target: str) -> str:
+        """A C function ``name(p, t, x, target)`` that writes ``printed``."""
         self.lines, self._memo = [], {}
-        values = [self.expression(e) for e in outputs]
+        values = [self(text) for text in printed]
         body = "\n".join(self.lines + [f"  {target}[{i}] = {v};" for i, v in enumerate(values)])
-        return (f"static void {name}(const double* p, double t, const double* x, "
-                f"double* {target}) {{\n  (void)t; (void)x;\n{body}\n}}\n")
+        return (f"static void {name}(const double* restrict p, double t, "
+                f"const double* restrict x, double* restrict {target}) {{\n"
+                f"  (void)p; (void)t; (void)x;\n{body}\n}}\n")
+
+
+def _printed(expressions, substitution, allowed) -> list[str]:
+    out = []
+    for e in expressions:
+        e = e if isinstance(e, Expression) else Expression(
+            e if isinstance(e, Variable) else float(e))
+        unknown = [v.get_name() for v in e.GetVariables() if v not in allowed]
+        if unknown:
+            raise InputError(f"the native engine cannot compile the loop's equations: they "
+                             f"use {', '.join(sorted(unknown))}, neither the time nor a state")
+        out.append(e.Substitute(substitution).to_string())
+    return out
 
 
 def c_source(flat, signals) -> tuple[str, np.ndarray]:
     """(C source, parameter values) of ``flat``'s bounded dynamics and of
-    ``signals`` (expressions logged at every step), with the integrator."""
-    names = {flat.time.get_id(): "t"}
-    names.update({v.get_id(): f"x[{i}]" for i, v in enumerate(flat.state)})
-    writer = _CWriter(names)
-    derivatives = writer.function("derivatives", [bounded(d) for d in flat.dynamics], "xdot")
-    logged = writer.function("signals", list(signals), "y")
-    source = (f"/* generated by decoupled.compiled.native */\n#include <math.h>\n"
+    ``signals`` (expressions logged at every step)."""
+    # Variables printed as the C that reads them.
+    substitution = {v: Variable(f"x[{i}]") for i, v in enumerate(flat.state)}
+    substitution[flat.time] = Variable("t")
+    allowed = Variables(list(substitution))
+    translate = _Translation()
+    derivatives = translate.function(
+        "derivatives", _printed([bounded(d) for d in flat.dynamics], substitution, allowed),
+        "xdot")
+    logged = translate.function("signals", _printed(signals, substitution, allowed), "y")
+    source = (f"/* generated by decoupled.compiled.native */\n{_PRELUDE}"
               f"#define NX {len(flat.state)}\n#define NS {len(signals)}\n"
               f"{derivatives}{logged}")
-    return source, np.array(writer.constants, dtype=float)
+    return source, np.array(translate.constants, dtype=float)
 
 
 def cache_dir() -> pathlib.Path:
