@@ -11,7 +11,11 @@
   (:class:`decoupled.compiled.native.NativeLoop`): the compiled engine's
   steps and numbers (to 1e-9), faster again; needs a C compiler.
 
-Both return a :class:`LoopRun`; both advance through
+``"auto"`` (the default) is ``"native"`` where a C compiler is found, else
+``"compiled"``: the numbers are the same either way, only the time differs;
+the result names the engine that ran.
+
+All return a :class:`LoopRun`; both advance through
 :func:`decoupled.stepping.advance` (step budget, minimum step, finite state).
 :func:`run_arm_loop` does the same for an arm's per-actuator loop
 (:class:`decoupled.compiled.CompiledArmLoop`: the ``MultibodyPlant`` and one
@@ -38,7 +42,7 @@ from decoupled.stepping import (
     advance,
 )
 
-ENGINES = ("compiled", "diagram", "native")
+ENGINES = ("auto", "native", "compiled", "diagram")
 
 STALE_CACHE_SCHEMES = ("runge_kutta5", "bogacki_shampine3")
 """Integrators that, in drake 1.51.1, restart a rejected error-controlled step
@@ -76,9 +80,24 @@ class LoopRun:
     signals: dict | None = None
 
 
-def check_engine(engine: str) -> str:
+def check_engine(engine: str, config: SimulatorConfig | None = None) -> str:
+    """``engine`` as the engine that will run ``config``: "auto" resolved to
+    "native" where a C compiler is found and the native engine has the
+    integrator, else "compiled"; InputError for an unknown engine, or
+    "native" without a compiler or the integrator."""
     if engine not in ENGINES:
-        raise InputError(f"unknown engine {engine!r}; choose " + " or ".join(ENGINES))
+        raise InputError(f"unknown engine {engine!r}; choose " + ", ".join(ENGINES))
+    if engine in ("auto", "native"):
+        from decoupled.compiled import native
+
+        reason = None if config is None else native.unsupported(config)
+        if engine == "native":
+            native.compiler()   # InputError naming what is missing
+            if reason:
+                raise InputError(reason)
+        elif reason or not native.compiler_available():
+            return "compiled"
+        return "native"
     return engine
 
 
@@ -88,12 +107,15 @@ def run_loop(loop, *, engine: str = "compiled", duration: float, config: Simulat
              what: str = "simulation") -> LoopRun:
     """Runs ``loop`` from its default state over [0, duration] (s).
 
+    ``loop`` is a JointLoop, or for the native engine also a
+    :class:`~decoupled.compiled.native.NativeLoop` compiled before.
+
     Raises:
         InputError: on an unknown engine, or a loop that cannot be compiled.
         SimulationError: as :func:`decoupled.stepping.advance`.
     """
     run = {"compiled": _run_compiled, "diagram": _run_diagram,
-           "native": _run_native}[check_engine(engine)]
+           "native": _run_native}[check_engine(engine, config)]
     return run(loop, duration=duration, config=config, record=record, max_steps=max_steps,
                max_wall_time=max_wall_time,
                what=what)
@@ -193,7 +215,12 @@ def _run_native(loop, *, duration, config, record, max_steps, max_wall_time,
                 what) -> LoopRun:
     from decoupled.compiled.native import NativeLoop, NativeSimulator
 
-    native = NativeLoop(loop, record=record)
+    if isinstance(loop, NativeLoop):
+        native, loop = loop, loop.joint_loop
+        if record and not native.records_state:
+            raise InputError("this NativeLoop was compiled without record=True")
+    else:
+        native = NativeLoop(loop, record=record)
     simulator = NativeSimulator(native, config)
     wall_time = advance(simulator, duration, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what,
@@ -248,10 +275,12 @@ def run_arm_loop(loop, *, engine: str = "compiled", horizon: float,
                  max_wall_time: float = DEFAULT_MAX_WALL_TIME, what: str) -> ArmRun:
     """Runs an arm's closed loop (an ArmLoop, or with the "diagram" engine any
     ArmDiagram) from rest at its reference's φ0 over [0, horizon] (s)."""
-    if check_engine(engine) == "native":
+    if engine == "native":
         raise InputError("the native engine runs one joint's loop; an arm's loop runs on "
                          "the compiled or the diagram engine")
-    run = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}[engine]
+    if engine == "auto":
+        engine = "compiled"
+    run = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}[check_engine(engine)]
     return run(loop, horizon=horizon, config=config, max_steps=max_steps,
                max_wall_time=max_wall_time, what=what)
 

@@ -1,9 +1,13 @@
 """Simulate one decoupled joint under one controller and collect the metrics.
 
 ``simulate(...)`` builds the closed loop (:class:`decoupled.loop.JointLoop`),
-runs it with Drake's ``Simulator`` over the reference's duration — by default
-compiled into one C++ system with the same numbers
+runs it over the reference's duration — by default its equations compiled
+to machine code and integrated by Drake's integrator algorithms in C where a
+C compiler is found, else compiled into one C++ system run by Drake's
+``Simulator``; the same steps and numbers either way
 (:mod:`decoupled.engines`) — and reads ISE, Joule effect and maximum torque.
+A native loop is kept for the next 32 calls with the same loop
+(:func:`native_loop`), so a repeated run costs its integration only.
 
 Integrator: by default each controller's own error-controlled setting
 (:mod:`decoupled.integration`), chosen by a convergence study against an
@@ -21,6 +25,7 @@ e.g. the paper's fixed 1e-5 s step.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -140,6 +145,35 @@ class SimulationResult:
         return out
 
 
+def native_loop(controller: ControllerParameters, *, plant_inertia: float,
+                design_inertia: float, profile: BangBangProfile,
+                friction: StribeckParameters | None, friction_as_printed: bool = False,
+                record: bool = False):
+    """(the controller's system, the JointLoop as a NativeLoop) for these
+    arguments, built once and kept for the 32 most recent argument sets:
+    what defines a loop is frozen dataclasses and numbers, so equal
+    arguments mean an equal loop. Parameters that cannot be hashed (a
+    controller's own mutable dataclass) are built anew on every call."""
+    arguments = (controller, plant_inertia, design_inertia, profile, friction,
+                 friction_as_printed, record)
+    try:
+        hash(arguments)
+    except TypeError:
+        return _native_loop.__wrapped__(*arguments)
+    return _native_loop(*arguments)
+
+
+@functools.lru_cache(maxsize=32)
+def _native_loop(controller, plant_inertia, design_inertia, profile, friction,
+                 friction_as_printed, record):
+    from decoupled.compiled.native import NativeLoop
+
+    system = controllers.spec_of(controller).build(controller, design_inertia)
+    loop = JointLoop(system, plant_inertia=plant_inertia, profile=profile, friction=friction,
+                     friction_as_printed=friction_as_printed)
+    return system, NativeLoop(loop, record=record)
+
+
 def simulate(*, controller: ControllerParameters, plant_inertia: float,
              design_inertia: float | None = None,
              profile: BangBangProfile | None = None,
@@ -151,7 +185,7 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
              friction_as_printed: bool = False,
              max_steps: int = DEFAULT_MAX_STEPS,
              max_wall_time: float = DEFAULT_MAX_WALL_TIME,
-             engine: str = "compiled") -> SimulationResult:
+             engine: str = "auto") -> SimulationResult:
     """Runs one joint of inertia ``plant_inertia`` (kg·m²) under ``controller``.
 
     Args:
@@ -176,10 +210,13 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
             subtracting it (for showing that the printed sign is wrong).
         max_steps: the step budget (see :func:`decoupled.stepping.advance`).
         max_wall_time: the wall-time budget (s; see :func:`decoupled.stepping.advance`).
-        engine: "compiled" (default: the loop's equations as one C++ system) or
-            "diagram" (Drake's Simulator on the JointLoop Diagram itself);
-            both take the same steps and give the same numbers
-            (:mod:`decoupled.engines`).
+        engine: "auto" (default: "native" where a C compiler is found, else
+            "compiled"), "native" (the loop's equations as machine code,
+            integrated in C), "compiled" (as one C++ system run by Drake's
+            Simulator) or "diagram" (Drake's Simulator on the JointLoop
+            Diagram itself); all take the same steps and give the same
+            numbers (:mod:`decoupled.engines`); ``parameters["engine"]``
+            names the one that ran.
 
     Raises:
         InputError: on a non-physical parameter.
@@ -199,15 +236,21 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
     if paper_step is not None and not (math.isfinite(paper_step) and paper_step > 0):
         raise InputError(f"paper_step must be positive, got {paper_step} s")
     config = config or default_config(name)
-    check_engine(engine)
+    engine = check_engine(engine, config)
     max_steps, max_wall_time = check_budgets(max_steps, max_wall_time)
     spec.check_integration(controller, config)
     check_duration(duration, config.max_step_size, max_steps, f"{name} simulation")
 
-    system = spec.build(controller, design_inertia)
-    loop = JointLoop(system,
-                     plant_inertia=plant_inertia, profile=profile, friction=friction,
-                     friction_as_printed=friction_as_printed)
+    if engine == "native":
+        system, loop = native_loop(controller, plant_inertia=plant_inertia,
+                                   design_inertia=design_inertia, profile=profile,
+                                   friction=friction, friction_as_printed=friction_as_printed,
+                                   record=record)
+    else:
+        system = spec.build(controller, design_inertia)
+        loop = JointLoop(system,
+                         plant_inertia=plant_inertia, profile=profile, friction=friction,
+                         friction_as_printed=friction_as_printed)
     run = run_loop(loop, engine=engine, duration=duration, config=config, record=record,
                    max_steps=max_steps, max_wall_time=max_wall_time,
                    what=f"{name} simulation")

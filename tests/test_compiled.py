@@ -138,7 +138,8 @@ def test_simulate_paper_rows_on_both_engines(robot, controller):
     a = arm(robot)
     kwargs = dict(controller=a.controller(controller), plant_inertia=a.uncertain_inertia,
                   design_inertia=a.design_inertia, friction=a.friction)
-    compiled, diagram = simulate(**kwargs), simulate(**kwargs, engine="diagram")
+    compiled = simulate(**kwargs, engine="compiled")
+    diagram = simulate(**kwargs, engine="diagram")
     assert compiled.parameters["engine"] == "compiled"
     assert diagram.parameters["engine"] == "diagram"
     for metric in ("ise", "joule", "max_torque"):

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from decoupled.cli import main
+from decoupled.compiled.native import compiler_available
 from decoupled.integration import DEFAULTS
 
 
@@ -111,13 +112,15 @@ def test_integrator_flags_override_the_controllers_default(capsys, argv, scheme,
 
 def test_engines_give_the_same_numbers(capsys):
     out = {}
-    for engine in ("compiled", "diagram"):
+    engines = ("compiled", "diagram") + (("native",) if compiler_available() else ())
+    for engine in engines:
         assert main(["simulate", "--controller", "twisting", "--friction-scale", "1",
                      "--json", "--engine", engine]) == 0
         out[engine] = json.loads(capsys.readouterr().out)
-    for metric in ("ise", "joule", "max_torque"):
-        assert out["compiled"][metric] == pytest.approx(out["diagram"][metric], rel=1e-9)
-    assert out["diagram"]["parameters"]["engine"] == "diagram"
+    for engine in engines:
+        for metric in ("ise", "joule", "max_torque"):
+            assert out[engine][metric] == pytest.approx(out["diagram"][metric], rel=1e-9)
+        assert out[engine]["parameters"]["engine"] == engine
 
 
 def test_a_textbook_lead_plot_shows_no_lead_gain(tmp_path, capsys, monkeypatch):

@@ -30,8 +30,12 @@ def test_step_budget_stops_a_run_and_says_so():
     assert 800 < steps <= 1000
 
 
-@pytest.mark.parametrize("engine", ["compiled", "diagram"])
+@pytest.mark.parametrize("engine", ["compiled", "diagram", "native"])
 def test_a_diverging_loop_stops_at_its_bound_with_the_reason(engine):
+    from decoupled.compiled.native import compiler_available
+
+    if engine == "native" and not compiler_available():
+        pytest.skip("no C compiler (cc or $CC) for the native engine")
     import time
 
     from decoupled.controllers.pid import PidParameters

@@ -27,6 +27,7 @@ project's ``TemplateSystem``\\ s) is flattened alike.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -56,7 +57,7 @@ class _Leaf:
     costly sparsity analysis), and the inputs' expressions are substituted in.
     """
 
-    def __init__(self, system: System, time: Variable):
+    def __init__(self, system: System, time: Variable, name: str):
         if system.num_discrete_state_groups() or system.num_abstract_states():
             raise InputError(f"{_describe(system)} has discrete or abstract state; only "
                              "continuous-time loops can be compiled")
@@ -72,7 +73,6 @@ class _Leaf:
                               .CopyToVector() if system.num_continuous_states() else np.zeros(0))
         context = converted.CreateDefaultContext()
         context.SetTime(Expression(time))
-        name = system.get_name() or "system"
         self.state = [Variable(f"{name}_x{i}") for i in range(context.num_continuous_states())]
         if self.state:
             context.SetContinuousState(np.array([Expression(v) for v in self.state]))
@@ -150,6 +150,7 @@ class FlatDiagram:
         self._exported = {}     # (id(child), input) -> (diagram, diagram input)
         self._connections = {}  # id(diagram) -> its connection map
         self._leaves = {}       # id(leaf) -> _Leaf
+        self._prefixes = set()  # the leaves' variable prefixes
         self._outputs = {}      # (id(system), output) -> expressions
         self._in_progress = set()
         self._stacked = {}      # output names -> (their expressions stacked, sizes)
@@ -187,8 +188,22 @@ class FlatDiagram:
 
     def _leaf(self, system: System) -> _Leaf:
         if id(system) not in self._leaves:
-            self._leaves[id(system)] = _Leaf(system, self.time)
+            self._leaves[id(system)] = _Leaf(system, self.time, self._variable_prefix(system))
         return self._leaves[id(system)]
+
+    def _variable_prefix(self, system: System) -> str:
+        """The system's name made a C identifier, unique among the leaves: its
+        variables (``{prefix}_x0``, …) then print as distinct plain names,
+        which the native engine's C generator relies on."""
+        prefix = re.sub(r"\W", "_", system.get_name() or "system", flags=re.ASCII)
+        if not re.match(r"[A-Za-z_]", prefix):
+            prefix = "s_" + prefix
+        unique, n = prefix, 1
+        while unique in self._prefixes:
+            n += 1
+            unique = f"{prefix}_{n}"
+        self._prefixes.add(unique)
+        return unique
 
     def subsystem_output(self, system: System, port: int) -> np.ndarray:
         """The expressions of output ``port`` of a subsystem at any depth."""

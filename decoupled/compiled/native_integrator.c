@@ -8,10 +8,14 @@
  * advance_to() is Drake's Simulator::AdvanceTo for this one system, written
  * after drake/systems/analysis (IntegratorBase::IntegrateNoFurtherThanTime,
  * StepOnceErrorControlledAtMost, CalcAdjustedStepSize, the RungeKutta3 and
- * RungeKutta5 steps, ExplicitEuler): the same stage formulas in the same
+ * RungeKutta5 steps; RungeKutta2 and ExplicitEuler at fixed steps): the same stage formulas in the same
  * order, the same step-size control and the same step boundaries (the
  * timed events at k * event_period and the boundary time), so that the two
  * take the same steps and give the same numbers.
+ *
+ * Arithmetic as Drake's on a Diagram's state (a Supervector, whose
+ * PlusEqScaled sums the scaled terms first, x += (0 + k1 s1 + k2 s2 + ...));
+ * error estimates accumulate term by term, as Drake's ScaleAndAddToVector.
  */
 #include <math.h>
 
@@ -26,12 +30,12 @@ static void step_rk3(const double* p, double* s, double t0, const double* x0, do
   derivatives(p, t0, x0, k0);
   for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (h / 2) * k0[i];
   derivatives(p, t0 + h / 2, xs, ka);
-  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (-h) * k0[i] + (2 * h) * ka[i];
+  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (0.0 + k0[i] * (-h) + ka[i] * (2 * h));
   double kb[NX];
   derivatives(p, t0 + h, xs, kb);
   const double h6 = h / 6.0;
   for (int i = 0; i < NX; ++i) {
-    x1[i] = x0[i] + h6 * k0[i] + (4 * h6) * ka[i] + h6 * kb[i];
+    x1[i] = x0[i] + (0.0 + k0[i] * h6 + ka[i] * (4 * h6) + kb[i] * h6);
     err[i] = fabs(x0[i] + h * ka[i] - x1[i]);
   }
   s[EVALS] += 3;
@@ -52,24 +56,24 @@ static void step_rk5(const double* p, double* s, double t0, const double* x0, do
   /* k1 is evaluated again, not taken from the last step's k7: the values are
      the same, and so is the count of evaluations Drake reports. */
   derivatives(p, t0, x0, k1);
-  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (a21 * h) * k1[i];
+  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (0.0 + k1[i] * (a21 * h));
   derivatives(p, t0 + (1.0 / 5) * h, xs, k2);
-  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (a31 * h) * k1[i] + (a32 * h) * k2[i];
+  for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (0.0 + k1[i] * (a31 * h) + k2[i] * (a32 * h));
   derivatives(p, t0 + (3.0 / 10) * h, xs, k3);
   for (int i = 0; i < NX; ++i)
-    xs[i] = x0[i] + (a41 * h) * k1[i] + (a42 * h) * k2[i] + (a43 * h) * k3[i];
+    xs[i] = x0[i] + (0.0 + k1[i] * (a41 * h) + k2[i] * (a42 * h) + k3[i] * (a43 * h));
   derivatives(p, t0 + (4.0 / 5) * h, xs, k4);
   for (int i = 0; i < NX; ++i)
-    xs[i] = x0[i] + (a51 * h) * k1[i] + (a52 * h) * k2[i] + (a53 * h) * k3[i] +
-            (a54 * h) * k4[i];
+    xs[i] = x0[i] + (0.0 + k1[i] * (a51 * h) + k2[i] * (a52 * h) + k3[i] * (a53 * h) +
+                     k4[i] * (a54 * h));
   derivatives(p, t0 + (8.0 / 9) * h, xs, k5);
   for (int i = 0; i < NX; ++i)
-    xs[i] = x0[i] + (a61 * h) * k1[i] + (a62 * h) * k2[i] + (a63 * h) * k3[i] +
-            (a64 * h) * k4[i] + (a65 * h) * k5[i];
+    xs[i] = x0[i] + (0.0 + k1[i] * (a61 * h) + k2[i] * (a62 * h) + k3[i] * (a63 * h) +
+                     k4[i] * (a64 * h) + k5[i] * (a65 * h));
   derivatives(p, t0 + h, xs, k6);
   for (int i = 0; i < NX; ++i)
-    x1[i] = x0[i] + (a71 * h) * k1[i] + (a73 * h) * k3[i] + (a74 * h) * k4[i] +
-            (a75 * h) * k5[i] + (a76 * h) * k6[i];
+    x1[i] = x0[i] + (0.0 + k1[i] * (a71 * h) + k3[i] * (a73 * h) + k4[i] * (a74 * h) +
+                     k5[i] * (a75 * h) + k6[i] * (a76 * h));
   derivatives(p, t0 + h, x1, k7);
   for (int i = 0; i < NX; ++i) {
     double e = 0.0;
@@ -82,6 +86,16 @@ static void step_rk5(const double* p, double* s, double t0, const double* x0, do
     err[i] = fabs(e);
   }
   s[EVALS] += 7;
+}
+
+static void step_rk2(const double* p, double* s, double t0, const double* x0, double h,
+                     double* x1) {
+  double k0[NX], ka[NX];
+  derivatives(p, t0, x0, k0);
+  for (int i = 0; i < NX; ++i) x1[i] = x0[i] + h * k0[i];
+  derivatives(p, t0 + h, x1, ka);
+  for (int i = 0; i < NX; ++i) x1[i] = x1[i] + (0.0 + ka[i] * (h / 2) + k0[i] * (-h / 2));
+  s[EVALS] += 2;
 }
 
 static void step_euler(const double* p, double* s, double t0, const double* x0, double h,
@@ -97,6 +111,7 @@ static void take_step(const double* p, double* s, double t0, const double* x0, d
   const int scheme = (int)s[SCHEME];
   if (scheme == 5) step_rk5(p, s, t0, x0, h, x1, err);
   else if (scheme == 3) step_rk3(p, s, t0, x0, h, x1, err);
+  else if (scheme == 2) step_rk2(p, s, t0, x0, h, x1);
   else step_euler(p, s, t0, x0, h, x1);
 }
 
@@ -193,6 +208,12 @@ static void log_step(const double* p, const double* s, const double* x, double* 
                      double* log_y, long n) {
   log_t[n] = s[T];
   signals(p, s[T], x, log_y + n * NS);
+}
+
+/* The loop's equations at (t, x), for tests and inspection. */
+void evaluate(const double* p, double t, const double* x, double* xdot, double* y) {
+  derivatives(p, t, x, xdot);
+  signals(p, t, x, y);
 }
 
 /* Logs the initial sample (Simulator::Initialize's per-step publish). */
