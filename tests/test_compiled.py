@@ -224,7 +224,8 @@ def test_flat_diagram_names_an_unconnected_input():
 
 
 def test_unknown_engine_is_an_input_error():
-    with pytest.raises(InputError, match="unknown engine 'fast'; choose compiled or diagram"):
+    with pytest.raises(InputError,
+                       match="unknown engine 'fast'; choose auto, native, compiled, diagram"):
         simulate(controller=PAPER.lqr, plant_inertia=0.4, engine="fast")
 
 

@@ -60,10 +60,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     numerics.add_argument("--fixed-step", type=float, metavar="S",
                           help="integrate with this fixed step instead of error control")
     add_budget_arguments(numerics, max_steps=DEFAULT_MAX_STEPS)
-    numerics.add_argument("--engine", choices=("compiled", "diagram"), default="compiled",
-                          help="compiled: the loop's equations as one C++ system (default); "
-                          "diagram: Drake's Simulator on the loop's Diagram itself (the same "
-                          "numbers, slower)")
+    numerics.add_argument("--engine", choices=("auto", "native", "compiled", "diagram"),
+                          default="auto",
+                          help="auto (default): native where a C compiler is found, else "
+                          "compiled; native: the loop's equations as machine code, "
+                          "integrated by Drake's integrators rewritten in C; compiled: the "
+                          "equations as one C++ system run by Drake's Simulator; diagram: "
+                          "Drake's Simulator on the loop's Diagram itself. The same steps "
+                          "and numbers on every engine; only the time differs")
     output = parser.add_argument_group("output")
     output.add_argument("--json", action="store_true",
                         help="print one JSON object instead of a summary")
@@ -195,7 +199,7 @@ def summary(result, args) -> str:
         f"  max |torque|     {result.max_torque:.6g} N·m",
         f"  final error      {result.final_error:.3g} rad",
         f"  integrator       {integ['scheme']}, {how}: {result.steps} steps, "
-        f"{result.wall_time * 1e3:.0f} ms",
+        f"{result.wall_time * 1e3:.0f} ms ({result.parameters['engine']} engine)",
     ]
     return "\n".join(lines)
 
