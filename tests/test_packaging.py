@@ -129,6 +129,26 @@ def test_installed_wheel_checks_a_bundled_model_from_another_directory(installed
     assert version.stdout.strip() == f"decoupled {decoupled.__version__}"
 
 
+def test_installed_wheel_runs_the_native_engine(installed_wheel, tmp_path):
+    import json
+
+    from decoupled.compiled.native import compiler_available
+
+    if not compiler_available():
+        pytest.skip("no C compiler (cc or $CC) for the native engine")
+    assert "decoupled/compiled/native_integrator.c" in __import__("zipfile").ZipFile(
+        installed_wheel[3]).namelist()
+    venv, _, elsewhere, _ = installed_wheel
+    environment = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    environment["DECOUPLED_CACHE"] = str(tmp_path)
+    done = subprocess.run([str(venv / "bin" / "decoupled"), "simulate", "--controller", "lqr",
+                           "--engine", "native", "--json"], cwd=elsewhere,
+                          capture_output=True, text=True, env=environment)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["parameters"]["engine"] == "native"
+    assert list((tmp_path / "native").glob("loop_*.so"))
+
+
 def test_installed_copy_does_not_regenerate_into_site_packages(installed_wheel):
     venv, _site, elsewhere, _ = installed_wheel
     done = subprocess.run([str(venv / "bin" / "python"), "-m", "decoupled.models"],
