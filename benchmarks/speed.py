@@ -4,7 +4,9 @@ Three measurements, each against a peer timed in the same run:
 
 1. One joint loop per paper row (2R and 3R: lead 70°, MRAC with inertia
    error, LQR and twisting with friction): ``simulate(...)`` with its
-   defaults (each call builds the Diagram, compiles it and runs it) against
+   defaults — warm (the native loop kept from the previous call with the
+   same arguments), cold (built in every call) and on the compiled engine —
+   against
    scipy's ``solve_ivp`` with a Python right-hand side — LSODA, RK45 and
    DOP853, each at the loosest tolerance that keeps ISE, Joule and max
    torque within 1e-3 of the converged reference (``tests/reference.py``) — in two styles: "tuned"
@@ -96,7 +98,10 @@ def loop_rows(repeats: int) -> list[dict]:
     for label, kwargs in common.paper_rows().items():
         case = common.reference_case(kwargs)
         converged = common.reference.simulate_reference(case)
-        peers, functions = {}, {"simulate": lambda kwargs=kwargs: simulate(**kwargs)}
+        peers, functions = {}, {"simulate": lambda kwargs=kwargs: simulate(**kwargs),
+                                "simulate cold": lambda kwargs=kwargs: _cold(kwargs),
+                                "simulate compiled": lambda kwargs=kwargs: simulate(
+                                    **kwargs, engine="compiled")}
         scans = {}
         for style, cls in (("tuned", scipy_peer.Peer), ("plain", PlainPeer)):
             peer = cls(case)
@@ -144,13 +149,21 @@ def loop_rows(repeats: int) -> list[dict]:
         row = {"row": label,
                "reference": {m: getattr(converged, m) for m in common.METRICS},
                "simulate": {"wall_s": timed["simulate"][0], "cpu_s": timed["simulate"][1],
+                            "cold_wall_s": timed["simulate cold"][0],
+                            "cold_cpu_s": timed["simulate cold"][1],
+                            "engine": result.parameters["engine"],
                             "steps": result.steps,
                             "derivative_evaluations": result.derivative_evaluations,
                             "integrator": result.parameters["integrator"],
                             "errors": common.relative_errors(result, converged)},
+               "compiled_engine": {"wall_s": timed["simulate compiled"][0],
+                                   "cpu_s": timed["simulate compiled"][1],
+                                   "steps": timed["simulate compiled"][2].steps,
+                                   "errors": common.relative_errors(
+                                       timed["simulate compiled"][2], converged)},
                "peers": peers, "tuned_scans": scans}
         for name, (wall, cpu, _) in timed.items():
-            if name != "simulate":
+            if not name.startswith("simulate"):
                 peers[name].update(wall_s=wall, cpu_s=cpu)
         for method in scipy_peer.METHODS:   # the same rtol: the same timing
             loosest, reliable = peers.get(f"tuned {method}", {}), peers[f"tuned {method} reliable"]
@@ -167,12 +180,26 @@ def loop_rows(repeats: int) -> list[dict]:
             if best is not None:
                 row[f"ratio_{group}"] = row["simulate"]["wall_s"] / peers[best]["wall_s"]
                 row[f"ratio_{group}_cpu"] = row["simulate"]["cpu_s"] / peers[best]["cpu_s"]
+                row[f"ratio_{group}_cold"] = (row["simulate"]["cold_wall_s"]
+                                              / peers[best]["wall_s"])
+                row[f"ratio_{group}_compiled"] = (row["compiled_engine"]["wall_s"]
+                                                  / peers[best]["wall_s"])
         rows.append(row)
         print(f"  {label}: simulate {1e3 * row['simulate']['wall_s']:.1f} ms, "
               f"{row['fastest_tuned']} "
               f"{1e3 * peers[row['fastest_tuned']]['wall_s']:.1f} ms",
               file=sys.stderr, flush=True)
     return rows
+
+
+def _cold(kwargs):
+    """``simulate(**kwargs)`` with no loop kept from an earlier call: the design,
+    the Diagram, its flattening and the C generation in the timing (the C is
+    compiled once per machine and loaded from the disk cache)."""
+    from decoupled.simulation import _native_loop
+
+    _native_loop.cache_clear()
+    return simulate(**kwargs)
 
 
 def _children_cpu() -> float:
@@ -249,8 +276,14 @@ def markdown(data: dict) -> str:
              f"the end (1, 5, 15 min), Python {c['python']}, drake {c['drake']}, scipy "
              f"{c['scipy']}. Medians of {data['repeats']} interleaved runs.", "",
              "## One joint loop: `simulate()` against scipy's `solve_ivp`", "",
-             "`simulate()` with its defaults, building the Diagram and compiling it in every "
-             "call. Peers (`solve_ivp`, Python right-hand side): tuned — float RHS, the two "
+             "`simulate()` with its defaults (engine `auto`: the native engine where a C "
+             "compiler is found, as here). *warm*: the loop's compiled form kept from the "
+             "previous call with the same arguments, as the peers' coefficients are computed "
+             "once outside their timing; *cold*: none kept (the design, the Diagram, its "
+             "flattening and the C generation in every call; the C itself compiled once per "
+             "machine); *compiled*: the compiled engine (Drake's Simulator on one C++ "
+             "system, the default before the native engine) with the same steps. "
+             "Peers (`solve_ivp`, Python right-hand side): tuned — float RHS, the two "
              "halves solved apart, atol scaled per state from a pilot solve made once, outside "
              "the timing; plain — numpy RHS, one solve across the switch, atol 1e-9. "
              "*loosest*: each method at the loosest rtol whose ISE, Joule and max torque are "
@@ -259,7 +292,7 @@ def markdown(data: dict) -> str:
              f"{LIMIT:g} too (what a user can pick without knowing it); *explicit*: RK45 and "
              "DOP853 only (at their loosest), the class of Drake's error-controlled "
              "integrators.", "",
-             "| loop | `simulate()` | steps | its largest error "
+             "| loop | `simulate()` warm / cold / compiled | steps | its largest error "
              "| fastest tuned, loosest | ratio | fastest tuned, reliable | ratio "
              "| fastest tuned explicit | ratio | fastest plain | ratio |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -269,18 +302,25 @@ def markdown(data: dict) -> str:
         if name is None:
             return "none within the limit | –"
         p = r["peers"][name]
+        cold = "" if f"ratio_{group}_cold" not in r else (
+            f" (cold {r[f'ratio_{group}_cold']:.1f}×, compiled "
+            f"{r[f'ratio_{group}_compiled']:.1f}×)")
         return (f"{name.split()[1]} {_ms(p['wall_s'])} (rtol {p['rtol']:.0e}, {p['nfev']} ev.) "
-                f"| {r[f'ratio_{group}']:.1f}× / {r[f'ratio_{group}_cpu']:.1f}×")
+                f"| {r[f'ratio_{group}']:.1f}× / {r[f'ratio_{group}_cpu']:.1f}×{cold}")
 
     for r in data.get("rows", []):
         s = r["simulate"]
         worst = max(abs(e) for e in s["errors"].values())
+        timing = _ms(s["wall_s"]) if "cold_wall_s" not in s else (
+            f"{_ms(s['wall_s'])} / {_ms(s['cold_wall_s'])} / "
+            f"{_ms(r['compiled_engine']['wall_s'])}")
         lines.append(
-            f"| {r['row']} | {_ms(s['wall_s'])} | {s['steps']} ({s['derivative_evaluations']} "
+            f"| {r['row']} | {timing} | {s['steps']} ({s['derivative_evaluations']} "
             f"ev.) | {worst:.0e} | " + " | ".join(peer(r, g) for g in
                                                    ("tuned", "reliable", "explicit", "plain"))
             + " |")
-    lines += ["", "ratio = `simulate()` time / the peer's, wall / CPU; ev. = derivative "
+    lines += ["", "ratio = `simulate()` (warm) time / the peer's, wall / CPU, and in "
+              "parentheses the cold and compiled-engine wall-time ratios; ev. = derivative "
               "evaluations.", ""]
     scanned = [r for r in data.get("rows", []) if "LSODA" in r.get("tuned_scans", {})]
     if scanned:
