@@ -88,14 +88,14 @@ def check_engine(engine: str, config: SimulatorConfig | None = None) -> str:
     if engine not in ENGINES:
         raise InputError(f"unknown engine {engine!r}; choose " + ", ".join(ENGINES))
     if engine in ("auto", "native"):
-        from decoupled.compiled import native
+        from decoupled.compiled import c_build, native
 
         reason = None if config is None else native.unsupported(config)
         if engine == "native":
-            native.compiler()   # InputError naming what is missing
+            c_build.compiler()   # InputError naming what is missing
             if reason:
                 raise InputError(reason)
-        elif reason or not native.compiler_available():
+        elif reason or not c_build.compiler_available():
             return "compiled"
         return "native"
     return engine

@@ -12,9 +12,10 @@ import pytest
 from pydrake.symbolic import Evaluate, Variable
 from pydrake.systems.analysis import SimulatorConfig
 
-from decoupled.compiled import native
+from decoupled.compiled import c_build
+from decoupled.compiled.c_code import c_source
 from decoupled.compiled.joint_loop import RECORDED
-from decoupled.compiled.native import NativeLoop, NativeSimulator, c_source
+from decoupled.compiled.native import NativeLoop, NativeSimulator
 from decoupled.engines import check_engine, run_arm_loop
 from decoupled.errors import InputError
 from decoupled.loop import JointLoop
@@ -22,7 +23,7 @@ from decoupled.scenarios import arm
 from decoupled.simulation import fixed_step_config, native_loop, simulate
 from decoupled.trajectory import BangBangProfile
 
-pytestmark = pytest.mark.skipif(not native.compiler_available(),
+pytestmark = pytest.mark.skipif(not c_build.compiler_available(),
                                 reason="no C compiler (cc or $CC) for the native engine")
 
 METRICS = ("ise", "joule", "max_torque", "final_error")
@@ -130,7 +131,7 @@ def _loop(robot, controller, friction):
 
 def test_loops_of_one_structure_share_one_library(tmp_path, monkeypatch):
     monkeypatch.setenv("DECOUPLED_CACHE", str(tmp_path))
-    monkeypatch.setattr(native, "_LIBRARIES", {})
+    monkeypatch.setattr(c_build, "_LIBRARIES", {})
     first = NativeLoop(_loop("2r", "lqr", True))
     built = sorted((tmp_path / "native").glob("*.so"))
     assert len(built) == 1
@@ -138,7 +139,7 @@ def test_loops_of_one_structure_share_one_library(tmp_path, monkeypatch):
     other = NativeLoop(_loop("3r", "lqr", True))
     assert other.library is first.library
     assert not np.array_equal(other.parameters, first.parameters)
-    monkeypatch.setattr(native, "_LIBRARIES", {})   # a new process: loaded, not built
+    monkeypatch.setattr(c_build, "_LIBRARIES", {})   # a new process: loaded, not built
     NativeLoop(_loop("2r", "lqr", True))
     assert sorted((tmp_path / "native").glob("*.so")) == built
     assert [p.name for p in (tmp_path / "native").iterdir()] == [built[0].name]
@@ -184,7 +185,7 @@ def _lqr_loop():
 def test_a_compiler_that_fails_is_reported(tmp_path, monkeypatch):
     monkeypatch.setenv("DECOUPLED_CACHE", str(tmp_path))
     monkeypatch.setenv("CC", "false")
-    monkeypatch.setattr(native, "_LIBRARIES", {})
+    monkeypatch.setattr(c_build, "_LIBRARIES", {})
     with pytest.raises(InputError, match=r"^the native engine could not compile a loop with "
                        r"\S*false"):
         NativeLoop(_lqr_loop())
@@ -254,7 +255,7 @@ def test_a_nan_derivative_is_bounded_as_in_drake():
     Flat.state = (x, Variable("y"))
     source, parameters = c_source(Flat, [])
     assert "fmax(" not in source and "fmin(" not in source
-    library = native.library(source)
+    library = c_build.library(source)
     pointer = ctypes.POINTER(ctypes.c_double)
     state, xdot, y = np.array([-1.0, 0.0]), np.zeros(2), np.zeros(0)   # sqrt(−1): NaN
     library.evaluate(parameters.ctypes.data_as(pointer), 0.5, state.ctypes.data_as(pointer),

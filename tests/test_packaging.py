@@ -132,7 +132,7 @@ def test_installed_wheel_checks_a_bundled_model_from_another_directory(installed
 def test_installed_wheel_runs_the_native_engine(installed_wheel, tmp_path):
     import json
 
-    from decoupled.compiled.native import compiler_available
+    from decoupled.compiled.c_build import compiler_available
 
     if not compiler_available():
         pytest.skip("no C compiler (cc or $CC) for the native engine")

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from decoupled.cli import main
-from decoupled.compiled.native import compiler_available
+from decoupled.compiled.c_build import compiler_available
 from decoupled.integration import DEFAULTS
 
 

@@ -32,7 +32,7 @@ def test_step_budget_stops_a_run_and_says_so():
 
 @pytest.mark.parametrize("engine", ["compiled", "diagram", "native"])
 def test_a_diverging_loop_stops_at_its_bound_with_the_reason(engine):
-    from decoupled.compiled.native import compiler_available
+    from decoupled.compiled.c_build import compiler_available
 
     if engine == "native" and not compiler_available():
         pytest.skip("no C compiler (cc or $CC) for the native engine")

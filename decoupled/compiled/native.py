@@ -6,7 +6,7 @@ expression trees are interpreted at every derivative evaluation (2–3 µs).
 :class:`NativeLoop` writes the same expressions as C (common subexpressions
 computed once, every number a parameter, so that loops of one structure
 share one library), compiles them with the system's C compiler once per
-structure (cached on disk, see :func:`cache_dir`), and integrates them with
+structure (:mod:`decoupled.compiled.c_build`), and integrates them with
 ``native_integrator.c``: Drake's ``runge_kutta3``, ``runge_kutta5`` and
 ``explicit_euler`` with Drake's step-size control and step boundaries, so
 that it takes the steps the compiled engine takes and gives its numbers
@@ -21,19 +21,12 @@ with an :class:`~decoupled.errors.InputError` (nothing falls back silently).
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import math
-import os
-import pathlib
-import re
-import shutil
-import subprocess
-import tempfile
 
 import numpy as np
-from pydrake.symbolic import Expression, Variable, Variables
 
-from decoupled.compiled.guards import bounded
+from decoupled.compiled.c_build import compiler, compiler_available, library
+from decoupled.compiled.c_code import c_source
 from decoupled.compiled.joint_loop import RECORDED, flat_equations
 from decoupled.errors import InputError
 from decoupled.systems.metrics import peak_magnitude
@@ -55,200 +48,11 @@ def unsupported(config) -> str | None:
         return f"{scheme} has no error control: run it with fixed steps"
     return None
 
-FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno")
-"""``-ffp-contract=off``: no fused multiply-adds, which would round
-differently from Drake's arithmetic; ``-fno-math-errno``: the math functions
-are pure (no errno), so repeated calls are computed once."""
 
-_INTEGRATOR = pathlib.Path(__file__).with_name("native_integrator.c")
 _SETTINGS = ("T", "IDEAL", "STEPS", "EVALS", "MAX_STEP", "ACCURACY", "MIN_STEP", "SCHEME",
              "FIXED", "EVENT_PERIOD", "FAILED_STEP", "LOGGED")
 _S = {name: i for i, name in enumerate(_SETTINGS)}
 _LOG_FULL, _BELOW_MINIMUM = -1, -2
-
-_FUNCTIONS = {name: name for name in ("pow", "exp", "log", "sqrt", "sin", "cos", "tan",
-                                       "asin", "acos", "atan", "atan2", "sinh", "cosh",
-                                       "tanh", "ceil", "floor")}
-_FUNCTIONS.update({"abs": "fabs", "max": "drake_max", "min": "drake_min"})
-_INNERMOST = re.compile(r"(?<![A-Za-z0-9_])([A-Za-z_][A-Za-z0-9_]*)?\(([^()]*)\)")
-_NUMBER = re.compile(r"(?<![A-Za-z0-9_.\[])(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)"
-                     r"(?![A-Za-z0-9_.])")
-_PRELUDE = """#include <math.h>
-/* std::max and std::min, which Drake's max and min are: unlike fmax and fmin
-   they return the first argument when a comparison with NaN fails. */
-static inline double drake_max(double a, double b) { return a < b ? b : a; }
-static inline double drake_min(double a, double b) { return b < a ? b : a; }
-"""
-
-
-class _Translation:
-    """Expressions as C statements, from Drake's printed form of them.
-
-    ``Expression.to_string`` is exact: every number is printed to 17
-    significant digits (it reads back as the same double), sums and products
-    in the order ``Evaluate`` folds them, every compound term in parentheses
-    or as ``f(...)``, and ``if (c) then a else b``, ``and``, ``or``, ``max``,
-    ``min``, ``abs`` map one to one onto C. Innermost parentheses are
-    replaced by temporaries, pass by pass, each distinct one computed once
-    (``const double v3 = ...;``); numbers become parameters ``p[k]``, so the
-    code depends on the loop's structure only and one library serves every
-    parameter value. Unlike Drake's ``if_then_else``, both branches are
-    computed (without side effects; the one not taken is unused).
-    """
-
-    def __init__(self):
-        self.constants: list[float] = []
-        self.lines: list[str] = []
-        self._memo: dict[tuple, str] = {}
-
-    def _constant(self, match) -> str:
-        self.constants.append(float(match.group(0)))
-        return f"p[{len(self.constants) - 1}]"
-
-    def _c(self, text: str) -> str:
-        if text.startswith("if "):
-            text = text[3:].replace(" then ", " ? ").replace(" else ", " : ")
-        text = text.replace(" and ", " && ").replace(" or ", " || ")
-        return _NUMBER.sub(self._constant, text)
-
-    def _innermost(self, match) -> str:
-        name, inside = match.groups()
-        key = (name, inside)
-        temporary = self._memo.get(key)
-        if temporary is None:
-            if name is None:
-                code = f"({self._c(inside)})"
-            elif name in _FUNCTIONS:
-                code = f"{_FUNCTIONS[name]}({self._c(inside)})"
-            else:
-                raise InputError(f"the native engine cannot compile the function {name!r} "
-                                 "in the loop's equations")
-            temporary = self._memo[key] = f"v{len(self._memo)}"
-            self.lines.append(f"  const double {temporary} = {code};")
-        return temporary
-
-    def __call__(self, printed: str) -> str:
-        """C for ``printed`` (temporaries appended to :attr:`lines`)."""
-        while "(" in printed:
-            printed, count = _INNERMOST.subn(self._innermost, printed)
-            if count == 0:
-                raise InputError("the native engine cannot read the loop's expression "
-                                 f"{printed[:60]!r}")
-        return self._c(printed.strip())
-
-    def function(self, name: str, printed, target: str) -> str:
-        """A C function ``name(p, t, x, target)`` that writes ``printed``."""
-        self.lines, self._memo = [], {}
-        values = [self(text) for text in printed]
-        body = "\n".join(self.lines + [f"  {target}[{i}] = {v};" for i, v in enumerate(values)])
-        return (f"static void {name}(const double* restrict p, double t, "
-                f"const double* restrict x, double* restrict {target}) {{\n"
-                f"  (void)p; (void)t; (void)x;\n{body}\n}}\n")
-
-
-_IDENTIFIER = re.compile(r"(?<![A-Za-z0-9_.])[A-Za-z_][A-Za-z0-9_]*(?![A-Za-z0-9_(])")
-
-
-def _printed(expressions, names: dict[str, str], allowed: Variables) -> list[str]:
-    """Each expression printed, its variables' names replaced by ``names``.
-
-    The expressions are printed as they are (not after substituting other
-    variables, which would re-sort sums and products by the new variables'
-    ids and so change the order of additions)."""
-    out = []
-
-    def variable(match):
-        return names.get(match.group(0), match.group(0))
-
-    for e in expressions:
-        e = e if isinstance(e, Expression) else Expression(
-            e if isinstance(e, Variable) else float(e))
-        unknown = [v.get_name() for v in e.GetVariables() if not allowed.include(v)]
-        if unknown:
-            raise InputError(f"the native engine cannot compile the loop's equations: they "
-                             f"use {', '.join(sorted(unknown))}, neither the time nor a state")
-        out.append(_IDENTIFIER.sub(variable, e.to_string()))
-    return out
-
-
-def c_source(flat, signals) -> tuple[str, np.ndarray]:
-    """(C source, parameter values) of ``flat``'s bounded dynamics and of
-    ``signals`` (expressions logged at every step)."""
-    variables = [flat.time, *flat.state]
-    names = {flat.time.get_name(): "t"}
-    names.update({v.get_name(): f"x[{i}]" for i, v in enumerate(flat.state)})
-    if len(names) != len(variables) or not all(
-            re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v.get_name()) for v in variables):
-        raise InputError("the native engine needs the time and the states named apart by "
-                         "plain identifiers: " + ", ".join(v.get_name() for v in variables))
-    allowed = Variables(variables)
-    translate = _Translation()
-    derivatives = translate.function(
-        "derivatives", _printed([bounded(d) for d in flat.dynamics], names, allowed), "xdot")
-    logged = translate.function("signals", _printed(signals, names, allowed), "y")
-    source = (f"/* generated by decoupled.compiled.native */\n{_PRELUDE}"
-              f"#define NX {len(flat.state)}\n#define NS {len(signals)}\n"
-              f"{derivatives}{logged}")
-    return source, np.array(translate.constants, dtype=float)
-
-
-def cache_dir() -> pathlib.Path:
-    """Where compiled loops are kept: ``$DECOUPLED_CACHE``, else
-    ``$XDG_CACHE_HOME/decoupled`` (``~/.cache/decoupled``), subfolder native/."""
-    root = os.environ.get("DECOUPLED_CACHE")
-    if not root:
-        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
-                                                               ".cache")
-        root = os.path.join(xdg, "decoupled")
-    return pathlib.Path(root) / "native"
-
-
-def compiler() -> str:
-    """The C compiler: ``$CC`` (its first word), else ``cc``; InputError if absent."""
-    name = (os.environ.get("CC") or "cc").split()[0]
-    path = shutil.which(name)
-    if path is None:
-        raise InputError(f"the native engine needs a C compiler: {name!r} was not found "
-                         "(install gcc or set CC), or use the compiled engine")
-    return path
-
-
-_LIBRARIES: dict[str, ctypes.CDLL] = {}
-
-
-def library(source: str) -> ctypes.CDLL:
-    """``source`` with the integrator, compiled (once per machine) and loaded."""
-    full = source + '\n#include "' + str(_INTEGRATOR) + '"\n'
-    cc = compiler()
-    key = hashlib.sha256("\0".join([full, _INTEGRATOR.read_text(), cc, *FLAGS])
-                         .encode()).hexdigest()[:24]
-    if key in _LIBRARIES:
-        return _LIBRARIES[key]
-    folder = cache_dir()
-    shared = folder / f"loop_{key}.so"
-    if not shared.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as work:
-            c_file = pathlib.Path(work) / "loop.c"
-            c_file.write_text(full)
-            built = pathlib.Path(work) / "loop.so"
-            done = subprocess.run([cc, *FLAGS, "-o", str(built), str(c_file), "-lm"],
-                                  capture_output=True, text=True)
-            if done.returncode != 0:
-                raise InputError(f"the native engine could not compile a loop with {cc}: "
-                                 + (done.stderr.strip().splitlines() or ["no message"])[-1])
-            os.replace(built, shared)   # atomic: another process may be doing the same
-    lib = ctypes.CDLL(str(shared))
-    pointer = ctypes.POINTER(ctypes.c_double)
-    lib.initialize.restype = ctypes.c_long
-    lib.initialize.argtypes = [pointer] * 5
-    lib.evaluate.restype = None
-    lib.evaluate.argtypes = [pointer, ctypes.c_double, pointer, pointer, pointer]
-    lib.advance_to.restype = ctypes.c_long
-    lib.advance_to.argtypes = [pointer, pointer, pointer, ctypes.c_double, pointer, pointer,
-                               ctypes.c_long]
-    _LIBRARIES[key] = lib
-    return lib
 
 
 class _State:
@@ -272,7 +76,6 @@ class _Integrator:
 
     def __init__(self, settings: np.ndarray):
         self._s = settings
-        self._throws = True
 
     def get_maximum_step_size(self) -> float:
         return float(self._s[_S["MAX_STEP"]])
@@ -437,23 +240,5 @@ class NativeLoop:
         return peak_magnitude(times, data[-1], self.profile.switch_times)
 
 
-def compiler_available() -> bool:
-    try:
-        compiler()
-    except InputError:
-        return False
-    return True
-
-
-__all__ = [
-    "ERROR_CONTROLLED",
-    "SCHEMES",
-    "NativeLoop",
-    "NativeSimulator",
-    "c_source",
-    "cache_dir",
-    "compiler",
-    "compiler_available",
-    "library",
-    "unsupported",
-]
+__all__ = ["ERROR_CONTROLLED", "SCHEMES", "NativeLoop", "NativeSimulator", "c_source",
+           "compiler", "compiler_available", "library", "unsupported"]

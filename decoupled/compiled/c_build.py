@@ -1,0 +1,103 @@
+"""Compiling a loop's C into a shared library, once per machine.
+
+The library is the generated C (:mod:`decoupled.compiled.c_code`) with
+``native_integrator.c``, built by the system's C compiler (``$CC``, else
+``cc``) into :func:`cache_dir`, named by a hash of its source, compiler and
+flags, written atomically (two processes may build the same one), and
+loaded with ctypes, its entry points (``initialize``, ``evaluate``,
+``advance_to``: see ``native_integrator.c``) typed. Without a compiler,
+:func:`compiler` raises an InputError that says so.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import pathlib
+import shutil
+import subprocess
+import tempfile
+
+from decoupled.errors import InputError
+
+FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno")
+"""``-ffp-contract=off``: no fused multiply-adds, which would round
+differently from Drake's arithmetic; ``-fno-math-errno``: the math functions
+are pure (no errno), so repeated calls are computed once."""
+
+_INTEGRATOR = pathlib.Path(__file__).with_name("native_integrator.c")
+
+
+@functools.cache
+def _integrator_text() -> str:
+    return _INTEGRATOR.read_text()
+
+
+def cache_dir() -> pathlib.Path:
+    """Where compiled loops are kept: ``$DECOUPLED_CACHE``, else
+    ``$XDG_CACHE_HOME/decoupled`` (``~/.cache/decoupled``), subfolder native/."""
+    root = os.environ.get("DECOUPLED_CACHE")
+    if not root:
+        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                               ".cache")
+        root = os.path.join(xdg, "decoupled")
+    return pathlib.Path(root) / "native"
+
+
+def compiler() -> str:
+    """The C compiler: ``$CC`` (its first word), else ``cc``; InputError if absent."""
+    name = (os.environ.get("CC") or "cc").split()[0]
+    path = shutil.which(name)
+    if path is None:
+        raise InputError(f"the native engine needs a C compiler: {name!r} was not found "
+                         "(install gcc or set CC), or use the compiled engine")
+    return path
+
+
+_LIBRARIES: dict[str, ctypes.CDLL] = {}
+
+
+def library(source: str) -> ctypes.CDLL:
+    """``source`` with the integrator, compiled (once per machine) and loaded."""
+    full = source + '\n#include "' + str(_INTEGRATOR) + '"\n'
+    cc = compiler()
+    key = hashlib.sha256("\0".join([full, _integrator_text(), cc, *FLAGS])
+                         .encode()).hexdigest()[:24]
+    if key in _LIBRARIES:
+        return _LIBRARIES[key]
+    folder = cache_dir()
+    shared = folder / f"loop_{key}.so"
+    if not shared.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as work:
+            c_file = pathlib.Path(work) / "loop.c"
+            c_file.write_text(full)
+            built = pathlib.Path(work) / "loop.so"
+            done = subprocess.run([cc, *FLAGS, "-o", str(built), str(c_file), "-lm"],
+                                  capture_output=True, text=True)
+            if done.returncode != 0:
+                raise InputError(f"the native engine could not compile a loop with {cc}: "
+                                 + (done.stderr.strip().splitlines() or ["no message"])[-1])
+            os.replace(built, shared)   # atomic: another process may be doing the same
+    lib = ctypes.CDLL(str(shared))
+    pointer = ctypes.POINTER(ctypes.c_double)
+    lib.initialize.restype = ctypes.c_long
+    lib.initialize.argtypes = [pointer] * 5
+    lib.evaluate.restype = None
+    lib.evaluate.argtypes = [pointer, ctypes.c_double, pointer, pointer, pointer]
+    lib.advance_to.restype = ctypes.c_long
+    lib.advance_to.argtypes = [pointer, pointer, pointer, ctypes.c_double, pointer, pointer,
+                               ctypes.c_long]
+    _LIBRARIES[key] = lib
+    return lib
+
+
+def compiler_available() -> bool:
+    """Whether :func:`compiler` finds one."""
+    try:
+        compiler()
+    except InputError:
+        return False
+    return True

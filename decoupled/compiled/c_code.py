@@ -1,0 +1,141 @@
+"""A loop's equations as C: Drake's printed expressions translated.
+
+``Expression.to_string`` is exact — every number printed to 17 significant
+digits (it reads back as the same double), sums and products in the order
+``Evaluate`` folds them, every compound term in parentheses or as
+``f(...)`` — and ``if (c) then a else b``, ``and``, ``or``, ``max``,
+``min``, ``abs`` map one to one onto C. So the C computes what Drake's
+``Evaluate`` computes, bit for bit (``tests/test_native.py`` holds it to
+Drake's ``Evaluate`` at random states). Used by :mod:`decoupled.compiled.native`.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+from pydrake.symbolic import Expression, Variable, Variables
+
+from decoupled.compiled.guards import bounded
+from decoupled.errors import InputError
+
+_FUNCTIONS = {name: name for name in ("pow", "exp", "log", "sqrt", "sin", "cos", "tan",
+                                       "asin", "acos", "atan", "atan2", "sinh", "cosh",
+                                       "tanh", "ceil", "floor")}
+_FUNCTIONS.update({"abs": "fabs", "max": "drake_max", "min": "drake_min"})
+_INNERMOST = re.compile(r"(?<![A-Za-z0-9_])([A-Za-z_][A-Za-z0-9_]*)?\(([^()]*)\)")
+_NUMBER = re.compile(r"(?<![A-Za-z0-9_.\[])(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)"
+                     r"(?![A-Za-z0-9_.])")
+_PRELUDE = """#include <math.h>
+/* std::max and std::min, which Drake's max and min are: unlike fmax and fmin
+   they return the first argument when a comparison with NaN fails. */
+static inline double drake_max(double a, double b) { return a < b ? b : a; }
+static inline double drake_min(double a, double b) { return b < a ? b : a; }
+"""
+
+
+class _Translation:
+    """Expressions as C statements, from Drake's printed form of them.
+
+    Innermost parentheses are
+    replaced by temporaries, pass by pass, each distinct one computed once
+    (``const double v3 = ...;``); numbers become parameters ``p[k]``, so the
+    code depends on the loop's structure only and one library serves every
+    parameter value. Unlike Drake's ``if_then_else``, both branches are
+    computed (without side effects; the one not taken is unused).
+    """
+
+    def __init__(self):
+        self.constants: list[float] = []
+        self.lines: list[str] = []
+        self._memo: dict[tuple, str] = {}
+
+    def _constant(self, match) -> str:
+        self.constants.append(float(match.group(0)))
+        return f"p[{len(self.constants) - 1}]"
+
+    def _c(self, text: str) -> str:
+        if text.startswith("if "):
+            text = text[3:].replace(" then ", " ? ").replace(" else ", " : ")
+        text = text.replace(" and ", " && ").replace(" or ", " || ")
+        return _NUMBER.sub(self._constant, text)
+
+    def _innermost(self, match) -> str:
+        name, inside = match.groups()
+        key = (name, inside)
+        temporary = self._memo.get(key)
+        if temporary is None:
+            if name is None:
+                code = f"({self._c(inside)})"
+            elif name in _FUNCTIONS:
+                code = f"{_FUNCTIONS[name]}({self._c(inside)})"
+            else:
+                raise InputError(f"the native engine cannot compile the function {name!r} "
+                                 "in the loop's equations")
+            temporary = self._memo[key] = f"v{len(self._memo)}"
+            self.lines.append(f"  const double {temporary} = {code};")
+        return temporary
+
+    def __call__(self, printed: str) -> str:
+        """C for ``printed`` (temporaries appended to :attr:`lines`)."""
+        while "(" in printed:
+            printed, count = _INNERMOST.subn(self._innermost, printed)
+            if count == 0:
+                raise InputError("the native engine cannot read the loop's expression "
+                                 f"{printed[:60]!r}")
+        return self._c(printed.strip())
+
+    def function(self, name: str, printed, target: str) -> str:
+        """A C function ``name(p, t, x, target)`` that writes ``printed``."""
+        self.lines, self._memo = [], {}
+        values = [self(text) for text in printed]
+        body = "\n".join(self.lines + [f"  {target}[{i}] = {v};" for i, v in enumerate(values)])
+        return (f"static void {name}(const double* restrict p, double t, "
+                f"const double* restrict x, double* restrict {target}) {{\n"
+                f"  (void)p; (void)t; (void)x;\n{body}\n}}\n")
+
+
+_IDENTIFIER = re.compile(r"(?<![A-Za-z0-9_.])[A-Za-z_][A-Za-z0-9_]*(?![A-Za-z0-9_(])")
+
+
+def _printed(expressions, names: dict[str, str], allowed: Variables) -> list[str]:
+    """Each expression printed, its variables' names replaced by ``names``.
+
+    The expressions are printed as they are (not after substituting other
+    variables, which would re-sort sums and products by the new variables'
+    ids and so change the order of additions)."""
+    out = []
+
+    def variable(match):
+        return names.get(match.group(0), match.group(0))
+
+    for e in expressions:
+        e = e if isinstance(e, Expression) else Expression(
+            e if isinstance(e, Variable) else float(e))
+        unknown = [v.get_name() for v in e.GetVariables() if not allowed.include(v)]
+        if unknown:
+            raise InputError(f"the native engine cannot compile the loop's equations: they "
+                             f"use {', '.join(sorted(unknown))}, neither the time nor a state")
+        out.append(_IDENTIFIER.sub(variable, e.to_string()))
+    return out
+
+
+def c_source(flat, signals) -> tuple[str, np.ndarray]:
+    """(C source, parameter values) of ``flat``'s bounded dynamics and of
+    ``signals`` (expressions logged at every step)."""
+    variables = [flat.time, *flat.state]
+    names = {flat.time.get_name(): "t"}
+    names.update({v.get_name(): f"x[{i}]" for i, v in enumerate(flat.state)})
+    if len(names) != len(variables) or not all(
+            re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v.get_name()) for v in variables):
+        raise InputError("the native engine needs the time and the states named apart by "
+                         "plain identifiers: " + ", ".join(v.get_name() for v in variables))
+    allowed = Variables(variables)
+    translate = _Translation()
+    derivatives = translate.function(
+        "derivatives", _printed([bounded(d) for d in flat.dynamics], names, allowed), "xdot")
+    logged = translate.function("signals", _printed(signals, names, allowed), "y")
+    source = (f"/* generated by decoupled.compiled.native */\n{_PRELUDE}"
+              f"#define NX {len(flat.state)}\n#define NS {len(signals)}\n"
+              f"{derivatives}{logged}")
+    return source, np.array(translate.constants, dtype=float)
