@@ -84,12 +84,12 @@ def library(source: str) -> ctypes.CDLL:
     lib = ctypes.CDLL(str(shared))
     pointer = ctypes.POINTER(ctypes.c_double)
     lib.initialize.restype = ctypes.c_long
-    lib.initialize.argtypes = [pointer] * 5
+    lib.initialize.argtypes = [pointer] * 6
     lib.evaluate.restype = None
     lib.evaluate.argtypes = [pointer, ctypes.c_double, pointer, pointer, pointer]
     lib.advance_to.restype = ctypes.c_long
-    lib.advance_to.argtypes = [pointer, pointer, pointer, ctypes.c_double, pointer, pointer,
-                               ctypes.c_long]
+    lib.advance_to.argtypes = [pointer, pointer, pointer, pointer, ctypes.c_double, pointer,
+                               pointer, ctypes.c_long]
     _LIBRARIES[key] = lib
     return lib
 

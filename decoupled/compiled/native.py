@@ -50,7 +50,7 @@ def unsupported(config) -> str | None:
 
 
 _SETTINGS = ("T", "IDEAL", "STEPS", "EVALS", "MAX_STEP", "ACCURACY", "MIN_STEP", "SCHEME",
-             "FIXED", "EVENT_PERIOD", "FAILED_STEP", "LOGGED")
+             "FIXED", "EVENT_PERIOD", "FAILED_STEP", "LOGGED", "K1_VALID")
 _S = {name: i for i, name in enumerate(_SETTINGS)}
 _LOG_FULL, _BELOW_MINIMUM = -1, -2
 
@@ -143,8 +143,10 @@ class NativeSimulator:
         self._log = np.empty((1024, loop.num_signals))
         pointer = ctypes.POINTER(ctypes.c_double)
         self._p = loop.parameters.ctypes.data_as(pointer)
+        self._k1 = np.zeros(len(self._x))   # ẋ at the last logged sample
         self._xp = self._x.ctypes.data_as(pointer)
         self._sp = s.ctypes.data_as(pointer)
+        self._k1p = self._k1.ctypes.data_as(pointer)
 
     def get_context(self) -> _State:
         return self._context
@@ -162,14 +164,15 @@ class NativeSimulator:
             self._s[_S[name]] = 0.0
         pointer = ctypes.POINTER(ctypes.c_double)
         self.loop.library.initialize(
-            self._p, self._xp, self._sp, self._times.ctypes.data_as(pointer),
+            self._p, self._xp, self._sp, self._k1p, self._times.ctypes.data_as(pointer),
             self._log.ctypes.data_as(pointer))
 
     def AdvanceTo(self, boundary: float) -> None:
         pointer = ctypes.POINTER(ctypes.c_double)
         while True:
             done = self.loop.library.advance_to(
-                self._p, self._xp, self._sp, boundary, self._times.ctypes.data_as(pointer),
+                self._p, self._xp, self._sp, self._k1p, boundary,
+                self._times.ctypes.data_as(pointer),
                 self._log.ctypes.data_as(pointer), len(self._times))
             if done == 0:
                 return

@@ -1,9 +1,10 @@
 /* The integration loop of decoupled's "native" engine (decoupled/compiled/native.py).
  *
  * Included after the generated code, which defines
- *   NX, NS                      state and logged-signal sizes,
- *   derivatives(p, t, x, xdot)  the loop's equations ẋ = f(t, x),
- *   signals(p, t, x, y)         what is logged at every step.
+ *   NX, NS                          state and logged-signal sizes,
+ *   derivatives(p, t, x, xdot)      the loop's equations ẋ = f(t, x),
+ *   derivatives_and_signals(p, t, x, xdot, y)
+ *                                   the same and what is logged at every step.
  *
  * advance_to() is Drake's Simulator::AdvanceTo for this one system, written
  * after drake/systems/analysis (IntegratorBase::IntegrateNoFurtherThanTime,
@@ -20,14 +21,27 @@
 #include <math.h>
 
 enum { T, IDEAL, STEPS, EVALS, MAX_STEP, ACCURACY, MIN_STEP, SCHEME, FIXED, EVENT_PERIOD,
-       FAILED_STEP, LOGGED, NUM_SETTINGS };
+       FAILED_STEP, LOGGED, K1_VALID, NUM_SETTINGS };
 enum { OK = 0, LOG_FULL = -1, BELOW_MINIMUM = -2, NEAR_ZERO = -3 };
 
+/* ẋ at the start of a step: computed with the last logged sample, at this
+   very (t0, x0), unless the state has changed since (it has not on a retry
+   of a rejected step). The values are those of derivatives(); the count of
+   evaluations stays Drake's, which evaluates it again. */
+static void first_derivative(const double* p, const double* s, double t0, const double* x0,
+                             const double* k1_start, double* k) {
+  if (s[K1_VALID] != 0) {
+    for (int i = 0; i < NX; ++i) k[i] = k1_start[i];
+  } else {
+    derivatives(p, t0, x0, k);
+  }
+}
+
 /* xc1 and the error estimate of one step of size h from (t0, x0). */
-static void step_rk3(const double* p, double* s, double t0, const double* x0, double h,
-                     double* x1, double* err) {
+static void step_rk3(const double* p, double* s, const double* k1_start, double t0,
+                     const double* x0, double h, double* x1, double* err) {
   double k0[NX], ka[NX], xs[NX];
-  derivatives(p, t0, x0, k0);
+  first_derivative(p, s, t0, x0, k1_start, k0);
   for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (h / 2) * k0[i];
   derivatives(p, t0 + h / 2, xs, ka);
   for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (0.0 + k0[i] * (-h) + ka[i] * (2 * h));
@@ -41,8 +55,8 @@ static void step_rk3(const double* p, double* s, double t0, const double* x0, do
   s[EVALS] += 3;
 }
 
-static void step_rk5(const double* p, double* s, double t0, const double* x0, double h,
-                     double* x1, double* err) {
+static void step_rk5(const double* p, double* s, const double* k1_start, double t0,
+                     const double* x0, double h, double* x1, double* err) {
   static const double a21 = 1.0 / 5, a31 = 3.0 / 40, a32 = 9.0 / 40, a41 = 44.0 / 45,
                       a42 = -56.0 / 15, a43 = 32.0 / 9, a51 = 19372.0 / 6561,
                       a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
@@ -53,9 +67,7 @@ static void step_rk5(const double* p, double* s, double t0, const double* x0, do
                       d4 = 393.0 / 640, d5 = -92097.0 / 339200, d6 = 187.0 / 2100,
                       d7 = 1.0 / 40;
   double k1[NX], k2[NX], k3[NX], k4[NX], k5[NX], k6[NX], k7[NX], xs[NX];
-  /* k1 is evaluated again, not taken from the last step's k7: the values are
-     the same, and so is the count of evaluations Drake reports. */
-  derivatives(p, t0, x0, k1);
+  first_derivative(p, s, t0, x0, k1_start, k1);
   for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (0.0 + k1[i] * (a21 * h));
   derivatives(p, t0 + (1.0 / 5) * h, xs, k2);
   for (int i = 0; i < NX; ++i) xs[i] = x0[i] + (0.0 + k1[i] * (a31 * h) + k2[i] * (a32 * h));
@@ -88,31 +100,31 @@ static void step_rk5(const double* p, double* s, double t0, const double* x0, do
   s[EVALS] += 7;
 }
 
-static void step_rk2(const double* p, double* s, double t0, const double* x0, double h,
-                     double* x1) {
+static void step_rk2(const double* p, double* s, const double* k1_start, double t0,
+                     const double* x0, double h, double* x1) {
   double k0[NX], ka[NX];
-  derivatives(p, t0, x0, k0);
+  first_derivative(p, s, t0, x0, k1_start, k0);
   for (int i = 0; i < NX; ++i) x1[i] = x0[i] + h * k0[i];
   derivatives(p, t0 + h, x1, ka);
   for (int i = 0; i < NX; ++i) x1[i] = x1[i] + (0.0 + ka[i] * (h / 2) + k0[i] * (-h / 2));
   s[EVALS] += 2;
 }
 
-static void step_euler(const double* p, double* s, double t0, const double* x0, double h,
-                       double* x1) {
+static void step_euler(const double* p, double* s, const double* k1_start, double t0,
+                       const double* x0, double h, double* x1) {
   double k[NX];
-  derivatives(p, t0, x0, k);
+  first_derivative(p, s, t0, x0, k1_start, k);
   for (int i = 0; i < NX; ++i) x1[i] = x0[i] + h * k[i];
   s[EVALS] += 1;
 }
 
-static void take_step(const double* p, double* s, double t0, const double* x0, double h,
-                      double* x1, double* err) {
+static void take_step(const double* p, double* s, const double* k1_start, double t0,
+                      const double* x0, double h, double* x1, double* err) {
   const int scheme = (int)s[SCHEME];
-  if (scheme == 5) step_rk5(p, s, t0, x0, h, x1, err);
-  else if (scheme == 3) step_rk3(p, s, t0, x0, h, x1, err);
-  else if (scheme == 2) step_rk2(p, s, t0, x0, h, x1);
-  else step_euler(p, s, t0, x0, h, x1);
+  if (scheme == 5) step_rk5(p, s, k1_start, t0, x0, h, x1, err);
+  else if (scheme == 3) step_rk3(p, s, k1_start, t0, x0, h, x1, err);
+  else if (scheme == 2) step_rk2(p, s, k1_start, t0, x0, h, x1);
+  else step_euler(p, s, k1_start, t0, x0, h, x1);
 }
 
 static double working_minimum(const double* s, double t) {
@@ -165,7 +177,8 @@ static int adjust(const double* s, double t, double err, double taken, int* at_m
 
 /* StepOnceErrorControlledAtMost(h_max): 1 if the step taken was h_max, 0 if
    shorter, or an error code. x and s[T] are advanced. */
-static int error_controlled_step(const double* p, double* s, double* x, double h_max) {
+static int error_controlled_step(const double* p, double* s, double* x, const double* k1_start,
+                                 double h_max) {
   const double t0 = s[T];
   double x1[NX], err[NX];
   double h = isnan(s[IDEAL]) ? 0.1 * s[MAX_STEP] : s[IDEAL];
@@ -179,7 +192,7 @@ static int error_controlled_step(const double* p, double* s, double* x, double h
       h = h_max;
     }
     h = fmin(h, s[MAX_STEP]);
-    take_step(p, s, t0, x, h, x1, err);
+    take_step(p, s, k1_start, t0, x, h, x1, err);
     double norm = 0.0;
     int not_a_number = 0;
     for (int i = 0; i < NX; ++i) {
@@ -196,6 +209,7 @@ static int error_controlled_step(const double* p, double* s, double* x, double h
     }
     if (succeeded) {
       if (!limited) s[IDEAL] = next;
+      s[K1_VALID] = 0;
       for (int i = 0; i < NX; ++i) x[i] = x1[i];
       s[T] = t0 + h;
       return h == h_max;
@@ -204,22 +218,25 @@ static int error_controlled_step(const double* p, double* s, double* x, double h
   }
 }
 
-static void log_step(const double* p, const double* s, const double* x, double* log_t,
-                     double* log_y, long n) {
+/* Logs the signals at (t, x), keeping ẋ there for the next step. */
+static void log_step(const double* p, double* s, const double* x, double* k1_start,
+                     double* log_t, double* log_y, long n) {
   log_t[n] = s[T];
-  signals(p, s[T], x, log_y + n * NS);
+  derivatives_and_signals(p, s[T], x, k1_start, log_y + n * NS);
+  s[K1_VALID] = 1;
 }
 
 /* The loop's equations at (t, x), for tests and inspection. */
 void evaluate(const double* p, double t, const double* x, double* xdot, double* y) {
-  derivatives(p, t, x, xdot);
-  signals(p, t, x, y);
+  derivatives_and_signals(p, t, x, xdot, y);
 }
 
-/* Logs the initial sample (Simulator::Initialize's per-step publish). */
-long initialize(const double* p, double* x, double* s, double* log_t, double* log_y) {
+/* Logs the initial sample (Simulator::Initialize's per-step publish).
+   k1_start: room for NX values, kept between calls. */
+long initialize(const double* p, double* x, double* s, double* k1_start, double* log_t,
+                double* log_y) {
   s[IDEAL] = NAN;
-  log_step(p, s, x, log_t, log_y, 0);
+  log_step(p, s, x, k1_start, log_t, log_y, 0);
   s[LOGGED] = 1;
   return OK;
 }
@@ -228,8 +245,8 @@ long initialize(const double* p, double* x, double* s, double* log_t, double* lo
    far); returns OK, LOG_FULL (the log needs room: call again with more, the
    run goes on where it stopped), or an error code (the time and state stay
    at the last step). */
-long advance_to(const double* p, double* x, double* s, double boundary, double* log_t,
-                double* log_y, long capacity) {
+long advance_to(const double* p, double* x, double* s, double* k1_start, double boundary,
+                double* log_t, double* log_y, long capacity) {
   while (s[T] < boundary) {
     if ((long)s[LOGGED] >= capacity) return LOG_FULL;
     const double t0 = s[T];
@@ -252,16 +269,17 @@ long advance_to(const double* p, double* x, double* s, double boundary, double* 
     int full_step = 1;
     if (s[FIXED] != 0) {
       double x1[NX], err[NX];
-      take_step(p, s, t0, x, h, x1, err);
+      take_step(p, s, k1_start, t0, x, h, x1, err);
+      s[K1_VALID] = 0;
       for (int i = 0; i < NX; ++i) x[i] = x1[i];
       s[T] = t0 + h;
     } else {
-      full_step = error_controlled_step(p, s, x, h);
+      full_step = error_controlled_step(p, s, x, k1_start, h);
       if (full_step < 0) return full_step;
     }
     s[STEPS] += 1;
     if (full_step || s[T] >= target) s[T] = target;
-    log_step(p, s, x, log_t, log_y, (long)s[LOGGED]);
+    log_step(p, s, x, k1_start, log_t, log_y, (long)s[LOGGED]);
     s[LOGGED] += 1;
   }
   return OK;
