@@ -23,7 +23,8 @@ _FUNCTIONS = {name: name for name in ("pow", "exp", "log", "sqrt", "sin", "cos",
                                        "asin", "acos", "atan", "atan2", "sinh", "cosh",
                                        "tanh", "ceil", "floor")}
 _FUNCTIONS.update({"abs": "fabs", "max": "drake_max", "min": "drake_min"})
-_INNERMOST = re.compile(r"(?<![A-Za-z0-9_])([A-Za-z_][A-Za-z0-9_]*)?\(([^()]*)\)")
+_PARENTHESIS = re.compile(r"[()]")
+_TRAILING_NAME = re.compile(r"(?<![A-Za-z0-9_.\]])[A-Za-z_][A-Za-z0-9_]*\Z")
 _NUMBER = re.compile(r"(?<![A-Za-z0-9_.\[])(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)"
                      r"(?![A-Za-z0-9_.])")
 _PRELUDE = """#include <math.h>
@@ -37,12 +38,13 @@ static inline double drake_min(double a, double b) { return b < a ? b : a; }
 class _Translation:
     """Expressions as C statements, from Drake's printed form of them.
 
-    Innermost parentheses are
-    replaced by temporaries, pass by pass, each distinct one computed once
-    (``const double v3 = ...;``); numbers become parameters ``p[k]``, so the
-    code depends on the loop's structure only and one library serves every
-    parameter value. Unlike Drake's ``if_then_else``, both branches are
-    computed (without side effects; the one not taken is unused).
+    Each parenthesised term (``(...)``, or a call ``f(...)``), innermost
+    first, becomes a temporary, and each distinct one is computed once
+    (``const double v3 = ...;``, appended to :attr:`lines`); numbers become
+    parameters ``p[k]`` (:attr:`constants`), so the code depends on the
+    loop's structure only and one library serves every parameter value.
+    Unlike Drake's ``if_then_else``, both branches are computed (without side
+    effects; the one not taken is unused).
     """
 
     def __init__(self):
@@ -60,8 +62,7 @@ class _Translation:
         text = text.replace(" and ", " && ").replace(" or ", " || ")
         return _NUMBER.sub(self._constant, text)
 
-    def _innermost(self, match) -> str:
-        name, inside = match.groups()
+    def _temporary(self, name: str | None, inside: str) -> str:
         key = (name, inside)
         temporary = self._memo.get(key)
         if temporary is None:
@@ -77,24 +78,40 @@ class _Translation:
         return temporary
 
     def __call__(self, printed: str) -> str:
-        """C for ``printed`` (temporaries appended to :attr:`lines`)."""
-        while "(" in printed:
-            printed, count = _INNERMOST.subn(self._innermost, printed)
-            if count == 0:
-                raise InputError("the native engine cannot read the loop's expression "
-                                 f"{printed[:60]!r}")
-        return self._c(printed.strip())
+        """C for ``printed``: one scan, a stack of the open parentheses."""
+        stack, pieces, last = [], [], 0
+        for match in _PARENTHESIS.finditer(printed):
+            i = match.start()
+            pieces.append(printed[last:i])
+            last = i + 1
+            if printed[i] == "(":
+                stack.append(pieces)
+                pieces = []
+                continue
+            if not stack:
+                break
+            inside, pieces = "".join(pieces), stack.pop()
+            name = _TRAILING_NAME.search(pieces[-1])
+            if name is not None:
+                pieces[-1] = pieces[-1][:name.start()]
+            pieces.append(self._temporary(name and name.group(0), inside))
+        else:
+            if not stack:
+                pieces.append(printed[last:])
+                return self._c("".join(pieces).strip())
+        raise InputError("the native engine cannot read the loop's expression (unbalanced "
+                         f"parentheses): {printed[:60]!r}")
 
-    def function(self, name: str, outputs: dict[str, list[str]]) -> str:
-        """A C function ``name(p, t, x, target, ...)`` writing, for each target
-        array of ``outputs``, its printed expressions (sharing temporaries)."""
-        self.lines, self._memo = [], {}
-        stores = [f"  {target}[{i}] = {self(text)};"
-                  for target, printed in outputs.items() for i, text in enumerate(printed)]
-        targets = "".join(f", double* restrict {target}" for target in outputs)
-        return (f"static void {name}(const double* restrict p, double t, "
-                f"const double* restrict x{targets}) {{\n"
-                "  (void)p; (void)t; (void)x;\n" + "\n".join(self.lines + stores) + "\n}\n")
+
+def _function(name: str, lines: list[str], outputs: dict[str, list[str]]) -> str:
+    """A C function ``name(p, t, x, target, ...)``: ``lines``, then each target
+    array of ``outputs`` written."""
+    stores = [f"  {target}[{i}] = {value};"
+              for target, values in outputs.items() for i, value in enumerate(values)]
+    targets = "".join(f", double* restrict {target}" for target in outputs)
+    return (f"static void {name}(const double* restrict p, double t, "
+            f"const double* restrict x{targets}) {{\n"
+            "  (void)p; (void)t; (void)x;\n" + "\n".join(lines + stores) + "\n}\n")
 
 
 _IDENTIFIER = re.compile(r"(?<![A-Za-z0-9_.])[A-Za-z_][A-Za-z0-9_]*(?![A-Za-z0-9_(])")
@@ -137,11 +154,14 @@ def c_source(flat, signals) -> tuple[str, np.ndarray]:
                          "plain identifiers: " + ", ".join(v.get_name() for v in variables))
     allowed = Variables(variables)
     translate = _Translation()
-    dynamics = _printed([bounded(d) for d in flat.dynamics], names, allowed)
-    derivatives = translate.function("derivatives", {"xdot": dynamics})
-    logged = translate.function("derivatives_and_signals",
-                                {"xdot": dynamics, "y": _printed(signals, names, allowed)})
+    dynamics = [translate(text) for text in
+                _printed([bounded(d) for d in flat.dynamics], names, allowed)]
+    dynamics_lines = list(translate.lines)
+    logged = [translate(text) for text in _printed(signals, names, allowed)]
+    derivatives = _function("derivatives", dynamics_lines, {"xdot": dynamics})
+    both = _function("derivatives_and_signals", translate.lines,
+                     {"xdot": dynamics, "y": logged})
     source = (f"/* generated by decoupled.compiled.native */\n{_PRELUDE}"
               f"#define NX {len(flat.state)}\n#define NS {len(signals)}\n"
-              f"{derivatives}{logged}")
+              f"{derivatives}{both}")
     return source, np.array(translate.constants, dtype=float)
