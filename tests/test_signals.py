@@ -60,8 +60,15 @@ def test_reproduce_and_its_workers_stop(tmp_path, sig, status, word):
     assert not leftovers  # no half-written temporary files
 
 
-def test_a_long_simulation_stops_on_sigterm(tmp_path):
-    process = _start(["simulate", "--controller", "twisting", "--epsilon", "0.55"], tmp_path)
+@pytest.mark.parametrize("argv", [
+    # ε = 0.55: 9.3e5 steps, 13 s on the compiled engine.
+    ["--engine", "compiled"],
+    # The native engine takes them in 0.4 s: a motion 20 times as long (> 20 s).
+    ["--engine", "auto", "--tf", "20", "--max-steps", "100000000"],
+], ids=["compiled", "auto"])
+def test_a_long_simulation_stops_on_sigterm(tmp_path, argv):
+    process = _start(["simulate", "--controller", "twisting", "--epsilon", "0.55", *argv],
+                     tmp_path)
     time.sleep(3.0)
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=10)
