@@ -49,11 +49,17 @@ def cache_dir() -> pathlib.Path:
 def compiler() -> str:
     """The C compiler: ``$CC`` (its first word), else ``cc``; InputError if absent."""
     name = (os.environ.get("CC") or "cc").split()[0]
-    path = shutil.which(name)
+    path = _which(name)
     if path is None:
         raise InputError(f"the native engine needs a C compiler: {name!r} was not found "
                          "(install gcc or set CC), or use the compiled engine")
     return path
+
+
+@functools.lru_cache(maxsize=8)
+def _which(name: str) -> str | None:
+    """``shutil.which``, looked up once per name (every run asks)."""
+    return shutil.which(name)
 
 
 _LIBRARIES: dict[str, ctypes.CDLL] = {}
