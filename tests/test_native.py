@@ -192,6 +192,34 @@ def test_a_compiler_that_fails_is_reported(tmp_path, monkeypatch):
     assert not list((tmp_path / "native").glob("*.so"))
 
 
+def test_an_unwritable_cache_is_reported(tmp_path, monkeypatch):
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("DECOUPLED_CACHE", str(blocked))
+    monkeypatch.setattr(c_build, "_LIBRARIES", {})
+    with pytest.raises(InputError, match=r"^the native engine could not write its compiled "
+                       r"loops to .*file/native \(.*\); set DECOUPLED_CACHE to a writable "
+                       r"folder, or use the compiled engine"):
+        NativeLoop(_lqr_loop())
+
+
+def test_a_damaged_library_is_reported(tmp_path, monkeypatch):
+    monkeypatch.setenv("DECOUPLED_CACHE", str(tmp_path / "good"))
+    monkeypatch.setattr(c_build, "_LIBRARIES", {})
+    NativeLoop(_lqr_loop())
+    (built,) = (tmp_path / "good" / "native").glob("*.so")
+    # The same library, damaged, in a cache this process has not loaded from (a loaded
+    # library's file is never rewritten in place: builds replace it atomically).
+    damaged = tmp_path / "damaged" / "native" / built.name
+    damaged.parent.mkdir(parents=True)
+    damaged.write_bytes(b"truncated")
+    monkeypatch.setenv("DECOUPLED_CACHE", str(tmp_path / "damaged"))
+    monkeypatch.setattr(c_build, "_LIBRARIES", {})
+    with pytest.raises(InputError, match=r"^the native engine could not load .*\.so \(.*\); "
+                       r"delete it to have it built again, or use the compiled engine"):
+        NativeLoop(_lqr_loop())
+
+
 @pytest.mark.parametrize("config, message", [
     (SimulatorConfig(integration_scheme="radau3", accuracy=1e-4, max_step_size=1e-2,
                      use_error_control=True),

@@ -65,6 +65,28 @@ def _which(name: str) -> str | None:
 _LIBRARIES: dict[str, ctypes.CDLL] = {}
 
 
+def _build(cc: str, source: str, shared: pathlib.Path) -> None:
+    """Compiles ``source`` into ``shared``, atomically (another process may
+    be building the same library)."""
+    folder = shared.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as work:
+            c_file = pathlib.Path(work) / "loop.c"
+            c_file.write_text(source)
+            built = pathlib.Path(work) / "loop.so"
+            done = subprocess.run([cc, *FLAGS, "-o", str(built), str(c_file), "-lm"],
+                                  capture_output=True, text=True)
+            if done.returncode != 0:
+                raise InputError(f"the native engine could not compile a loop with {cc}: "
+                                 + (done.stderr.strip().splitlines() or ["no message"])[-1])
+            os.replace(built, shared)
+    except OSError as e:
+        raise InputError(f"the native engine could not write its compiled loops to {folder} "
+                         f"({e.strerror or e}); set DECOUPLED_CACHE to a writable folder, or "
+                         "use the compiled engine") from None
+
+
 def library(source: str) -> ctypes.CDLL:
     """``source`` with the integrator, compiled (once per machine) and loaded."""
     full = source + '\n#include "' + str(_INTEGRATOR) + '"\n'
@@ -73,21 +95,14 @@ def library(source: str) -> ctypes.CDLL:
                          .encode()).hexdigest()[:24]
     if key in _LIBRARIES:
         return _LIBRARIES[key]
-    folder = cache_dir()
-    shared = folder / f"loop_{key}.so"
+    shared = cache_dir() / f"loop_{key}.so"
     if not shared.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as work:
-            c_file = pathlib.Path(work) / "loop.c"
-            c_file.write_text(full)
-            built = pathlib.Path(work) / "loop.so"
-            done = subprocess.run([cc, *FLAGS, "-o", str(built), str(c_file), "-lm"],
-                                  capture_output=True, text=True)
-            if done.returncode != 0:
-                raise InputError(f"the native engine could not compile a loop with {cc}: "
-                                 + (done.stderr.strip().splitlines() or ["no message"])[-1])
-            os.replace(built, shared)   # atomic: another process may be doing the same
-    lib = ctypes.CDLL(str(shared))
+        _build(cc, full, shared)
+    try:
+        lib = ctypes.CDLL(str(shared))
+    except OSError as e:
+        raise InputError(f"the native engine could not load {shared} ({e}); delete it to have "
+                         "it built again, or use the compiled engine") from None
     pointer = ctypes.POINTER(ctypes.c_double)
     lib.initialize.restype = ctypes.c_long
     lib.initialize.argtypes = [pointer] * 6
