@@ -87,11 +87,16 @@ def test_a_hopeless_run_stops_at_once_saying_what_it_would_need():
 def test_the_wall_time_budget_stops_a_slow_run():
     import time
 
-    twisting = dataclasses.replace(arm("2r").twisting, epsilon=0.5)   # ~40 s to converge
+    from decoupled.trajectory import BangBangProfile
+
+    # ε = 0.5 over a 20 s motion: about 10⁸ steps, minutes on any engine; the step
+    # budget raised so that the wall-time budget is what stops it.
+    twisting = dataclasses.replace(arm("2r").twisting, epsilon=0.5)
     start = time.perf_counter()
     with pytest.raises(SimulationError, match=r"stopped after 1\.\d s of wall time \(budget "
                        r"1 s, --max-wall-time\)"):
-        simulate(controller=twisting, plant_inertia=0.4, max_wall_time=1.0)
+        simulate(controller=twisting, plant_inertia=0.4, max_wall_time=1.0,
+                 profile=BangBangProfile(0.0, 1.5707963267948966, 20.0), max_steps=10**9)
     assert time.perf_counter() - start < 2.0
 
 

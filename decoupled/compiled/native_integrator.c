@@ -9,8 +9,9 @@
  * advance_to() is Drake's Simulator::AdvanceTo for this one system, written
  * after drake/systems/analysis (IntegratorBase::IntegrateNoFurtherThanTime,
  * StepOnceErrorControlledAtMost, CalcAdjustedStepSize, the RungeKutta3 and
- * RungeKutta5 steps; RungeKutta2 and ExplicitEuler at fixed steps): the same stage formulas in the same
- * order, the same step-size control and the same step boundaries (the
+ * RungeKutta5 steps; RungeKutta2 and ExplicitEuler at fixed steps): the same
+ * stage formulas in the same order, the same step-size control (std::min and
+ * std::max as fmin and fmax: no NaN reaches them) and the same step boundaries (the
  * timed events at k * event_period and the boundary time), so that the two
  * take the same steps and give the same numbers.
  *
@@ -22,7 +23,7 @@
 
 enum { T, IDEAL, STEPS, EVALS, MAX_STEP, ACCURACY, MIN_STEP, SCHEME, FIXED, EVENT_PERIOD,
        FAILED_STEP, LOGGED, K1_VALID, NUM_SETTINGS };
-enum { OK = 0, LOG_FULL = -1, BELOW_MINIMUM = -2, NEAR_ZERO = -3 };
+enum { OK = 0, LOG_FULL = -1, BELOW_MINIMUM = -2 };
 
 /* ẋ at the start of a step: computed with the last logged sample, at this
    very (t0, x0), unless the state has changed since (it has not on a retry
