@@ -5,7 +5,7 @@ The library is the generated C (:mod:`decoupled.compiled.c_code`) with
 ``cc``) into :func:`cache_dir`, named by a hash of its source, compiler and
 flags, written atomically (two processes may build the same one), and
 loaded with ctypes, its entry points (``initialize``, ``evaluate``,
-``advance_to``: see ``native_integrator.c``) typed. Without a compiler,
+``outputs``, ``advance_to``: see ``native_integrator.c``) typed. Without a compiler,
 :func:`compiler` raises an InputError that says so.
 """
 
@@ -108,6 +108,8 @@ def library(source: str) -> ctypes.CDLL:
     lib.initialize.argtypes = [pointer] * 6
     lib.evaluate.restype = None
     lib.evaluate.argtypes = [pointer, ctypes.c_double, pointer, pointer, pointer]
+    lib.outputs.restype = None
+    lib.outputs.argtypes = [pointer, ctypes.c_double, pointer, pointer]
     lib.advance_to.restype = ctypes.c_long
     lib.advance_to.argtypes = [pointer, pointer, pointer, pointer, ctypes.c_double, pointer,
                                pointer, ctypes.c_long]

@@ -60,6 +60,7 @@ class _State:
 
     def __init__(self, settings: np.ndarray, x: np.ndarray):
         self._settings, self._x = settings, x
+        self.state_pointer = x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
     def get_time(self) -> float:
         return float(self._settings[_S["T"]])
@@ -141,12 +142,18 @@ class NativeSimulator:
         self._integrator = _Integrator(s)
         self._times = np.empty(1024)
         self._log = np.empty((1024, loop.num_signals))
+        self._log_pointers()
         pointer = ctypes.POINTER(ctypes.c_double)
         self._p = loop.parameters.ctypes.data_as(pointer)
         self._k1 = np.zeros(len(self._x))   # ẋ at the last logged sample
         self._xp = self._x.ctypes.data_as(pointer)
         self._sp = s.ctypes.data_as(pointer)
         self._k1p = self._k1.ctypes.data_as(pointer)
+
+    def _log_pointers(self) -> None:
+        pointer = ctypes.POINTER(ctypes.c_double)
+        self._times_p = self._times.ctypes.data_as(pointer)
+        self._log_p = self._log.ctypes.data_as(pointer)
 
     def get_context(self) -> _State:
         return self._context
@@ -162,23 +169,19 @@ class NativeSimulator:
         self._x[:] = self._x0
         for name in ("T", "STEPS", "EVALS"):
             self._s[_S[name]] = 0.0
-        pointer = ctypes.POINTER(ctypes.c_double)
-        self.loop.library.initialize(
-            self._p, self._xp, self._sp, self._k1p, self._times.ctypes.data_as(pointer),
-            self._log.ctypes.data_as(pointer))
+        self.loop.library.initialize(self._p, self._xp, self._sp, self._k1p, self._times_p,
+                                     self._log_p)
 
     def AdvanceTo(self, boundary: float) -> None:
-        pointer = ctypes.POINTER(ctypes.c_double)
         while True:
-            done = self.loop.library.advance_to(
-                self._p, self._xp, self._sp, self._k1p, boundary,
-                self._times.ctypes.data_as(pointer),
-                self._log.ctypes.data_as(pointer), len(self._times))
+            done = self.loop.library.advance_to(self._p, self._xp, self._sp, self._k1p, boundary,
+                                                self._times_p, self._log_p, len(self._times))
             if done == 0:
                 return
             if done == _LOG_FULL:
                 self._times = np.resize(self._times, 2 * len(self._times))
                 self._log = np.concatenate([self._log, np.empty_like(self._log)])
+                self._log_pointers()
                 continue
             if done == _BELOW_MINIMUM:
                 raise RuntimeError(
@@ -209,11 +212,24 @@ class NativeLoop:
             no C compiler.
     """
 
+    REPORTED = ("state", "desired_state", "ise", "joule", "tracking_error")
+    """The output ports compiled for :meth:`values` (the divergence checks
+    between chunks and the final metrics); others are evaluated by Drake."""
+
     def __init__(self, loop, *, record: bool = False):
         flat, profile, signals, self.recorded = flat_equations(
             loop, RECORDED if record else ("control",))
-        source, self.parameters = c_source(flat, signals)
+        reported = [flat.output(name) for name in self.REPORTED]
+        self._slices, start = {}, 0
+        for name, expressions in zip(self.REPORTED, reported, strict=True):
+            self._slices[name] = slice(start, start + len(expressions))
+            start += len(expressions)
+        source, self.parameters = c_source(flat, signals, np.concatenate(reported))
         self.library = library(source)
+        self._reported = np.empty(start)
+        pointer = ctypes.POINTER(ctypes.c_double)
+        self._parameters_p = self.parameters.ctypes.data_as(pointer)
+        self._reported_p = self._reported.ctypes.data_as(pointer)
         self.flat, self.profile = flat, profile
         self.num_signals = len(signals)
         self.event_period = profile.switch_times[0]
@@ -234,6 +250,11 @@ class NativeLoop:
         return xdot, y
 
     def values(self, context: _State, names) -> dict[str, np.ndarray]:
+        """The loop's output ports ``names`` at the time and state of ``context``."""
+        if all(name in self._slices for name in names):
+            self.library.outputs(self._parameters_p, context.get_time(), context.state_pointer,
+                                 self._reported_p)
+            return {name: self._reported[self._slices[name]].copy() for name in names}
         env = dict(zip(self.flat.state, context.CopyToVector(), strict=True))
         env[self.flat.time] = context.get_time()
         return self.flat.evaluate_outputs(names, env)

@@ -4,7 +4,8 @@
  *   NX, NS                          state and logged-signal sizes,
  *   derivatives(p, t, x, xdot)      the loop's equations ẋ = f(t, x),
  *   derivatives_and_signals(p, t, x, xdot, y)
- *                                   the same and what is logged at every step.
+ *                                   the same and what is logged at every step,
+ *   reported_outputs(p, t, x, y)    what is read between chunks and at the end.
  *
  * advance_to() is Drake's Simulator::AdvanceTo for this one system, written
  * after drake/systems/analysis (IntegratorBase::IntegrateNoFurtherThanTime,
@@ -230,6 +231,11 @@ static void log_step(const double* p, double* s, const double* x, double* k1_sta
 /* The loop's equations at (t, x), for tests and inspection. */
 void evaluate(const double* p, double t, const double* x, double* xdot, double* y) {
   derivatives_and_signals(p, t, x, xdot, y);
+}
+
+/* The reported outputs at (t, x). */
+void outputs(const double* p, double t, const double* x, double* y) {
+  reported_outputs(p, t, x, y);
 }
 
 /* Logs the initial sample (Simulator::Initialize's per-step publish).
