@@ -54,6 +54,11 @@ IMPLICIT_ACCURACIES = (1e-3, 1e-4, 1e-5, 1e-6)
 SCHEMES = {"runge_kutta3": ACCURACIES, "runge_kutta5": ACCURACIES,
            "bogacki_shampine3": ACCURACIES, "radau3": IMPLICIT_ACCURACIES,
            "implicit_euler": IMPLICIT_ACCURACIES}
+ENGINE = "compiled"
+"""The engine the committed study was timed on. The native engine takes the
+same steps and gives the same errors; its CPU times differ (the choice
+weighs them), so a study on it is a new study."""
+
 MAX_STEPS = 300_000
 MAX_WALL_TIME = 5.0
 """Wall-time budget of one run (s): an implicit setting that needs longer is
@@ -83,7 +88,7 @@ def run_setting(kwargs, key, repeats):
     for _ in range(repeats):
         try:
             seconds, result = common.cpu_time(
-                lambda: simulate(**kwargs, config=config, max_steps=MAX_STEPS,
+                lambda: simulate(**kwargs, config=config, max_steps=MAX_STEPS, engine=ENGINE,
                                  max_wall_time=MAX_WALL_TIME))
         except SimulationError as e:
             return {"failed": str(e)}
@@ -134,7 +139,7 @@ def mt_bias(repeats: int) -> dict:
         for max_step in (1e-2, 1e-3, 1e-4):
             config = SimulatorConfig(integration_scheme="runge_kutta3", accuracy=accuracy,
                                      max_step_size=max_step, use_error_control=True)
-            r = simulate(**kwargs, config=config, record=True)
+            r = simulate(**kwargs, config=config, record=True, engine=ENGINE)
             t, u = r.trace.time, np.abs(r.trace.control)
             k = int(np.argmax(u))
             rows.append({"scheme": "runge_kutta3", "accuracy": accuracy,
