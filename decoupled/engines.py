@@ -196,19 +196,30 @@ def _run_compiled(loop, *, duration, config, record, max_steps, max_wall_time,
     wall_time = advance(simulator, duration, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what,
                         check=DivergenceBound(loop.profile, _compiled_errors(compiled, "state")))
+    return _flat_run(loop, compiled.values(context, _METRICS),
+                     compiled.signals(context) if record else None,
+                     max_torque=compiled.max_torque(context), wall_time=wall_time,
+                     statistics=_statistics(simulator))
+
+
+_METRICS = ("ise", "joule", "tracking_error")
+
+
+def _flat_run(loop, values: dict, logged, *, max_torque: float, wall_time: float,
+              statistics: dict) -> LoopRun:
+    """The LoopRun of a compiled or native run: ``values`` of :data:`_METRICS`
+    at the end, ``logged`` (times, rows of :data:`RECORDED` stacked) or None."""
     signals = None
-    if record:
-        times, data = compiled.signals(context)
+    if logged is not None:
+        times, data = logged
         signals, row = {"time": times.copy()}, 0
         for port in RECORDED:
             size = loop.GetOutputPort(port).size()
             signals[port] = data[row:row + size].copy()
             row += size
-    values = compiled.values(context, ("ise", "joule", "tracking_error"))
     return LoopRun(ise=float(values["ise"][0]), joule=float(values["joule"][0]),
-                   max_torque=compiled.max_torque(context),
-                   final_error=float(values["tracking_error"][0]),
-                   wall_time=wall_time, signals=signals, **_statistics(simulator))
+                   max_torque=max_torque, final_error=float(values["tracking_error"][0]),
+                   wall_time=wall_time, signals=signals, **statistics)
 
 
 def _run_native(loop, *, duration, config, record, max_steps, max_wall_time,
@@ -225,20 +236,10 @@ def _run_native(loop, *, duration, config, record, max_steps, max_wall_time,
     wall_time = advance(simulator, duration, max_steps=max_steps,
                         max_wall_time=max_wall_time, what=what,
                         check=DivergenceBound(loop.profile, _compiled_errors(native, "state")))
-    context = simulator.get_context()
-    signals = None
-    if record:
-        times, data = simulator.signals()
-        signals, row = {"time": times.copy()}, 0
-        for port in RECORDED:
-            size = loop.GetOutputPort(port).size()
-            signals[port] = data[row:row + size].copy()
-            row += size
-    values = native.values(context, ("ise", "joule", "tracking_error"))
-    return LoopRun(ise=float(values["ise"][0]), joule=float(values["joule"][0]),
-                   max_torque=native.max_torque(simulator),
-                   final_error=float(values["tracking_error"][0]),
-                   wall_time=wall_time, signals=signals, **_statistics(simulator))
+    return _flat_run(loop, native.values(simulator.get_context(), _METRICS),
+                     simulator.signals() if record else None,
+                     max_torque=native.max_torque(simulator), wall_time=wall_time,
+                     statistics=_statistics(simulator))
 
 
 @dataclasses.dataclass(frozen=True)
