@@ -64,7 +64,9 @@ def check_writable_folder(folder, *, what: str | None = None) -> Path:
     read-only or immutable folders and pseudo-filesystems all show)."""
     folder = Path(folder)
     try:
-        fd, probe = tempfile.mkstemp(prefix=".decoupled-write-test.", dir=folder)
+        # Named as a partial file, so that remove_partial_files() also takes it when
+        # its process is killed between creating and deleting it.
+        fd, probe = tempfile.mkstemp(prefix=f".decoupled-write-test{PARTIAL}", dir=folder)
     except OSError as e:
         raise InputError(f"{what or f'cannot write into {folder}'}: folder {folder} is not "
                          f"writable ({e.strerror})") from None

@@ -208,3 +208,16 @@ def test_partial_files_are_marked_and_removed_only_when_asked(tmp_path):
     (tmp_path / "keep.png").write_bytes(b"x")
     remove_partial_files(tmp_path)
     assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == ["fig.png", "keep.png"]
+
+
+def test_a_write_probe_left_by_a_killed_process_is_a_partial_file(tmp_path, monkeypatch):
+    # Killed between creating and deleting its probe, a reproduce worker left
+    # figures/.decoupled-write-test.* behind, which remove_partial_files missed.
+    from decoupled import fileio
+
+    monkeypatch.setattr(fileio.os, "unlink", lambda path: None)   # the process "dies" here
+    fileio.check_writable_folder(tmp_path)
+    monkeypatch.undo()
+    (probe,) = tmp_path.iterdir()
+    fileio.remove_partial_files(tmp_path)
+    assert not probe.exists()

@@ -89,10 +89,11 @@ def _build(cc: str, source: str, shared: pathlib.Path) -> None:
 
 def library(source: str) -> ctypes.CDLL:
     """``source`` with the integrator, compiled (once per machine) and loaded."""
-    full = source + '\n#include "' + str(_INTEGRATOR) + '"\n'
+    # The integrator's text itself, not an #include of its path: the library's
+    # name then depends on what is compiled, not on where the package lives.
+    full = source + "\n" + _integrator_text()
     cc = compiler()
-    key = hashlib.sha256("\0".join([full, _integrator_text(), cc, *FLAGS])
-                         .encode()).hexdigest()[:24]
+    key = hashlib.sha256("\0".join([full, cc, *FLAGS]).encode()).hexdigest()[:24]
     if key in _LIBRARIES:
         return _LIBRARIES[key]
     shared = cache_dir() / f"loop_{key}.so"
