@@ -50,7 +50,9 @@ def test_reproduce_and_its_workers_stop(tmp_path, sig, status, word):
     process.send_signal(sig)
     start = time.monotonic()
     _, err = process.communicate(timeout=10)
-    assert time.monotonic() - start < 1.5
+    # Usually 0.2–0.4 s; once 2.6 s in a full run of the suite on a shared machine. That
+    # it did not finish the run instead is shown by the status and the missing tables.json.
+    assert time.monotonic() - start < 5.0
     assert process.returncode == status
     assert err == f"decoupled reproduce: {word}\n"
     time.sleep(0.3)
