@@ -29,9 +29,18 @@ def _alive(pid: int) -> bool:
     return "\nState:\tZ" not in status
 
 
+def _default_signals():
+    """In the child: SIGINT and SIGTERM handled by default, unblocked, whatever the test
+    process inherited (an ignored SIGINT would leave Python's ignored too)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT, signal.SIGTERM])
+
+
 def _start(argv, tmp_path):
     process = subprocess.Popen([*COMMAND, *argv], stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+                               stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                               preexec_fn=_default_signals)
     return process
 
 
@@ -39,21 +48,26 @@ def _start(argv, tmp_path):
 @pytest.mark.parametrize("sig, status, word", [(signal.SIGINT, 130, "interrupted"),
                                                (signal.SIGTERM, 143, "terminated")])
 def test_reproduce_and_its_workers_stop(tmp_path, sig, status, word):
+    began = time.monotonic()
     process = _start(["reproduce", "--out", str(tmp_path / "out"), "--jobs", "2", "--quiet"],
                      tmp_path)
     deadline = time.monotonic() + 20
     while len(_children(process.pid)) < 2 and time.monotonic() < deadline:
-        time.sleep(0.1)
+        time.sleep(0.05)
     workers = _children(process.pid)
     assert len(workers) >= 2, "the workers did not start"
-    time.sleep(0.5)
+    # reproduce's tasks now take 1.5–2.5 s on 2 workers: signal them early, mid-run.
+    time.sleep(0.2)
+    assert process.poll() is None, "reproduce finished before the signal"
     process.send_signal(sig)
     start = time.monotonic()
     _, err = process.communicate(timeout=10)
-    # Usually 0.2–0.4 s; once 2.6 s in a full run of the suite on a shared machine. That
-    # it did not finish the run instead is shown by the status and the missing tables.json.
-    assert time.monotonic() - start < 5.0
-    assert process.returncode == status
+    timing = (f"workers after {start - 0.2 - began:.2f} s, stopped "
+              f"{time.monotonic() - start:.2f} s after the signal; stderr {err!r}")
+    # Usually 0.2–0.4 s. That it did not finish the run instead is shown by the status
+    # and the missing tables.json.
+    assert time.monotonic() - start < 5.0, timing
+    assert process.returncode == status, timing
     assert err == f"decoupled reproduce: {word}\n"
     time.sleep(0.3)
     assert not [w for w in workers if _alive(w)]
