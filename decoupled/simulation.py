@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 
 import numpy as np
 from pydrake.systems.analysis import SimulatorConfig
@@ -236,17 +237,27 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
     if paper_step is not None and not (math.isfinite(paper_step) and paper_step > 0):
         raise InputError(f"paper_step must be positive, got {paper_step} s")
     config = config or default_config(name)
-    engine = check_engine(engine, config)
+    requested, engine = engine, check_engine(engine, config)
     max_steps, max_wall_time = check_budgets(max_steps, max_wall_time)
     spec.check_integration(controller, config)
     check_duration(duration, config.max_step_size, max_steps, f"{name} simulation")
 
     if engine == "native":
-        system, loop = native_loop(controller, plant_inertia=plant_inertia,
-                                   design_inertia=design_inertia, profile=profile,
-                                   friction=friction, friction_as_printed=friction_as_printed,
-                                   record=record)
-    else:
+        from decoupled.compiled.c_build import BuildError
+
+        try:
+            system, loop = native_loop(controller, plant_inertia=plant_inertia,
+                                       design_inertia=design_inertia, profile=profile,
+                                       friction=friction,
+                                       friction_as_printed=friction_as_printed, record=record)
+        except BuildError as e:
+            if requested != "auto":
+                raise
+            # Said, not silent: the same numbers, slower; the result names the engine.
+            warnings.warn(f"{e}; running the compiled engine instead", RuntimeWarning,
+                          stacklevel=2)
+            engine = "compiled"
+    if engine != "native":
         system = spec.build(controller, design_inertia)
         loop = JointLoop(system,
                          plant_inertia=plant_inertia, profile=profile, friction=friction,

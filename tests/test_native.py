@@ -220,7 +220,58 @@ def test_a_damaged_library_is_reported(tmp_path, monkeypatch):
         NativeLoop(_lqr_loop())
 
 
+def test_auto_runs_the_compiled_engine_where_no_loop_can_be_built(tmp_path, monkeypatch):
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("DECOUPLED_CACHE", str(blocked))
+    monkeypatch.setattr(c_build, "_LIBRARIES", {})
+    from decoupled.simulation import _native_loop
+
+    _native_loop.cache_clear()
+    kwargs = paper_kwargs("2r", "lqr", friction=True)
+    with pytest.warns(RuntimeWarning, match=r"could not write its compiled loops .*; running "
+                      r"the compiled engine instead"):
+        result = simulate(**kwargs)
+    assert result.parameters["engine"] == "compiled"
+    with pytest.raises(InputError, match=r"could not write its compiled loops"):
+        simulate(**kwargs, engine="native")
+
+
+def test_threads_sharing_a_loop_get_their_own_numbers():
+    from concurrent.futures import ThreadPoolExecutor
+
+    kwargs = paper_kwargs("2r", "lqr", friction=True)
+    durations = (0.6, 1.0, 1.4, 2.0)
+    expected = {d: simulate(**kwargs, duration=d).ise for d in durations}
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(5):
+            got = list(pool.map(lambda d: simulate(**kwargs, duration=d).ise, durations))
+            assert got == [expected[d] for d in durations]
+
+
+def test_a_cached_loop_cannot_be_changed_by_its_caller():
+    _, loop = native_loop(**dict(paper_kwargs("2r", "mrac", friction=False),
+                                 profile=BangBangProfile(), friction_as_printed=False))
+    with pytest.raises(ValueError, match="read-only"):
+        loop.parameters *= 1.5
+
+
+def test_a_long_chunk_returns_to_python_now_and_then():
+    # One AdvanceTo over 2e5 fixed steps comes back to Python every 65536 steps (for
+    # Ctrl-C) and takes the same steps as the compiled engine.
+    kwargs = paper_kwargs("2r", "twisting", friction=True)
+    config = fixed_step_config(5e-6, "explicit_euler")
+    assert_same_run(simulate(**kwargs, config=config, engine="native"),
+                    simulate(**kwargs, config=config, engine="compiled"))
+
+
 @pytest.mark.parametrize("config, message", [
+    (SimulatorConfig(integration_scheme="runge_kutta3", accuracy=1e-4, max_step_size=1e-2,
+                     use_error_control=True, start_time=0.3),
+     r"^the native engine starts at t = 0 and runs as fast as it can"),
+    (SimulatorConfig(integration_scheme="runge_kutta3", accuracy=-1e-6, max_step_size=1e-2,
+                     use_error_control=True),
+     r"^accuracy must be positive, got -1e-06"),
     (SimulatorConfig(integration_scheme="radau3", accuracy=1e-4, max_step_size=1e-2,
                      use_error_control=True),
      r"^the native engine integrates with explicit_euler, runge_kutta2, runge_kutta3, "

@@ -16,11 +16,16 @@ import functools
 import hashlib
 import os
 import pathlib
+import platform
 import shutil
 import subprocess
 import tempfile
 
 from decoupled.errors import InputError
+
+
+class BuildError(InputError):
+    """The native engine cannot build or load a loop here (compiler, cache)."""
 
 FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-errno")
 """``-ffp-contract=off``: no fused multiply-adds, which would round
@@ -78,11 +83,13 @@ def _build(cc: str, source: str, shared: pathlib.Path) -> None:
             done = subprocess.run([cc, *FLAGS, "-o", str(built), str(c_file), "-lm"],
                                   capture_output=True, text=True)
             if done.returncode != 0:
-                raise InputError(f"the native engine could not compile a loop with {cc}: "
-                                 + (done.stderr.strip().splitlines() or ["no message"])[-1])
+                lines = done.stderr.strip().splitlines() or ["no message"]
+                first = next((line for line in lines if "error" in line), lines[-1])
+                raise BuildError(f"the native engine could not compile a loop with {cc}: "
+                                 f"{first.strip()}")
             os.replace(built, shared)
     except OSError as e:
-        raise InputError(f"the native engine could not write its compiled loops to {folder} "
+        raise BuildError(f"the native engine could not write its compiled loops to {folder} "
                          f"({e.strerror or e}); set DECOUPLED_CACHE to a writable folder, or "
                          "use the compiled engine") from None
 
@@ -93,7 +100,8 @@ def library(source: str) -> ctypes.CDLL:
     # name then depends on what is compiled, not on where the package lives.
     full = source + "\n" + _integrator_text()
     cc = compiler()
-    key = hashlib.sha256("\0".join([full, cc, *FLAGS]).encode()).hexdigest()[:24]
+    key = hashlib.sha256("\0".join([full, cc, platform.machine(), *FLAGS])
+                         .encode()).hexdigest()[:24]
     if key in _LIBRARIES:
         return _LIBRARIES[key]
     shared = cache_dir() / f"loop_{key}.so"
@@ -102,7 +110,7 @@ def library(source: str) -> ctypes.CDLL:
     try:
         lib = ctypes.CDLL(str(shared))
     except OSError as e:
-        raise InputError(f"the native engine could not load {shared} ({e}); delete it to have "
+        raise BuildError(f"the native engine could not load {shared} ({e}); delete it to have "
                          "it built again, or use the compiled engine") from None
     pointer = ctypes.POINTER(ctypes.c_double)
     lib.initialize.restype = ctypes.c_long

@@ -40,6 +40,9 @@ ERROR_CONTROLLED = ("runge_kutta3", "runge_kutta5")
 
 def unsupported(config) -> str | None:
     """Why the native engine cannot run a Drake ``SimulatorConfig``, or None."""
+    if config.start_time != 0 or config.target_realtime_rate != 0:
+        return ("the native engine starts at t = 0 and runs as fast as it can (use the "
+                "compiled engine for start_time or target_realtime_rate)")
     scheme = config.integration_scheme
     if scheme not in SCHEMES:
         return (f"the native engine integrates with {', '.join(SCHEMES)}, not {scheme!r} "
@@ -52,7 +55,7 @@ def unsupported(config) -> str | None:
 _SETTINGS = ("T", "IDEAL", "STEPS", "EVALS", "MAX_STEP", "ACCURACY", "MIN_STEP", "SCHEME",
              "FIXED", "EVENT_PERIOD", "FAILED_STEP", "LOGGED", "K1_VALID")
 _S = {name: i for i, name in enumerate(_SETTINGS)}
-_LOG_FULL, _BELOW_MINIMUM = -1, -2
+_LOG_FULL, _BELOW_MINIMUM, _PAUSED = -1, -2, -3
 
 
 class _State:
@@ -124,9 +127,13 @@ class NativeSimulator:
         fixed = not config.use_error_control
         if not (math.isfinite(config.max_step_size) and config.max_step_size > 0):
             raise InputError(f"maximum step must be positive, got {config.max_step_size} s")
+        # Drake's working accuracy: NaN gives the scheme's default, anything looser than
+        # the scheme's loosest gives the loosest.
         loosest = {"runge_kutta3": 1e-1, "runge_kutta5": 1e-3}.get(scheme, math.inf)
-        accuracy = min(config.accuracy, loosest) if math.isfinite(config.accuracy) else (
-            {"runge_kutta3": 1e-3}.get(scheme, 1e-5))
+        accuracy = ({"runge_kutta3": 1e-3}.get(scheme, 1e-5) if math.isnan(config.accuracy)
+                    else min(config.accuracy, loosest))
+        if not fixed and not accuracy > 0:
+            raise InputError(f"accuracy must be positive, got {config.accuracy}")
         self.loop = loop
         s = np.zeros(len(_SETTINGS))
         s[_S["IDEAL"]] = math.nan
@@ -178,6 +185,8 @@ class NativeSimulator:
                                                 self._times_p, self._log_p, len(self._times))
             if done == 0:
                 return
+            if done == _PAUSED:   # back in Python now and then: Ctrl-C is heard
+                continue
             if done == _LOG_FULL:
                 self._times = np.resize(self._times, 2 * len(self._times))
                 self._log = np.concatenate([self._log, np.empty_like(self._log)])
@@ -226,10 +235,9 @@ class NativeLoop:
             start += len(expressions)
         source, self.parameters = c_source(flat, signals, np.concatenate(reported))
         self.library = library(source)
-        self._reported = np.empty(start)
-        pointer = ctypes.POINTER(ctypes.c_double)
-        self._parameters_p = self.parameters.ctypes.data_as(pointer)
-        self._reported_p = self._reported.ctypes.data_as(pointer)
+        self.parameters.setflags(write=False)   # shared by every run of this loop
+        self._reported_size = start
+        self._parameters_p = self.parameters.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self.flat, self.profile = flat, profile
         self.num_signals = len(signals)
         self.event_period = profile.switch_times[0]
@@ -252,9 +260,11 @@ class NativeLoop:
     def values(self, context: _State, names) -> dict[str, np.ndarray]:
         """The loop's output ports ``names`` at the time and state of ``context``."""
         if all(name in self._slices for name in names):
+            # A buffer per call: one loop may serve several threads (ctypes releases the GIL).
+            out = np.empty(self._reported_size)
             self.library.outputs(self._parameters_p, context.get_time(), context.state_pointer,
-                                 self._reported_p)
-            return {name: self._reported[self._slices[name]].copy() for name in names}
+                                 out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+            return {name: out[self._slices[name]] for name in names}
         env = dict(zip(self.flat.state, context.CopyToVector(), strict=True))
         env[self.flat.time] = context.get_time()
         return self.flat.evaluate_outputs(names, env)

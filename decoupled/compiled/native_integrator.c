@@ -12,7 +12,7 @@
  * StepOnceErrorControlledAtMost, CalcAdjustedStepSize, the RungeKutta3 and
  * RungeKutta5 steps; RungeKutta2 and ExplicitEuler at fixed steps): the same
  * stage formulas in the same order, the same step-size control (std::min and
- * std::max as fmin and fmax: no NaN reaches them) and the same step boundaries (the
+ * std::max as fmin and fmax: a NaN accuracy is refused before) and the same step boundaries (the
  * timed events at k * event_period and the boundary time), so that the two
  * take the same steps and give the same numbers.
  *
@@ -24,7 +24,8 @@
 
 enum { T, IDEAL, STEPS, EVALS, MAX_STEP, ACCURACY, MIN_STEP, SCHEME, FIXED, EVENT_PERIOD,
        FAILED_STEP, LOGGED, K1_VALID, NUM_SETTINGS };
-enum { OK = 0, LOG_FULL = -1, BELOW_MINIMUM = -2 };
+enum { OK = 0, LOG_FULL = -1, BELOW_MINIMUM = -2, PAUSED = -3 };
+enum { STEPS_PER_CALL = 65536 };  /* then back to Python, where signals are handled */
 
 /* ẋ at the start of a step: computed with the last logged sample, at this
    very (t0, x0), unless the state has changed since (it has not on a retry
@@ -254,8 +255,10 @@ long initialize(const double* p, double* x, double* s, double* k1_start, double*
    at the last step). */
 long advance_to(const double* p, double* x, double* s, double* k1_start, double boundary,
                 double* log_t, double* log_y, long capacity) {
+  long taken = 0;
   while (s[T] < boundary) {
     if ((long)s[LOGGED] >= capacity) return LOG_FULL;
+    if (taken++ == STEPS_PER_CALL) return PAUSED;
     const double t0 = s[T];
     /* IntegrateNoFurtherThanTime(publish = the next timed event, update = ∞,
        boundary). */
