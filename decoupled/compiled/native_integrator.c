@@ -263,8 +263,12 @@ long advance_to(const double* p, double* x, double* s, double* k1_start, double 
     /* IntegrateNoFurtherThanTime(publish = the next timed event, update = ∞,
        boundary). */
     const double period = s[EVENT_PERIOD];
-    double event = period > 0 ? (floor(t0 / period) + 1.0) * period : INFINITY;
-    while (event <= t0) event += period;
+    double event = INFINITY;
+    if (period > 0) {  /* LeafSystem's GetNextSampleTime, offset 0 */
+      const double k = ceil((t0 - 0.0) / period);
+      event = 0.0 + k * period;
+      if (event <= t0) event = 0.0 + (k + 1) * period;
+    }
     double target = event;
     int reached_boundary = 0;
     if (boundary < target) {
