@@ -2,8 +2,7 @@
 
 * ``"diagram"``: Drake's ``Simulator`` on the loop's ``Diagram`` itself, the
   model that users read, test and render;
-* ``"compiled"`` (the default of :func:`decoupled.simulation.simulate`): the
-  same equations as one C++ system (:class:`decoupled.compiled.CompiledLoop`),
+* ``"compiled"``: the same equations as one C++ system (:class:`decoupled.compiled.CompiledLoop`),
   which takes the same steps and gives the same results to the last bit, 3–5×
   faster;
 * ``"native"``: the same equations compiled to machine code and integrated
@@ -15,7 +14,7 @@
 ``"compiled"``: the numbers are the same either way, only the time differs;
 the result names the engine that ran.
 
-All return a :class:`LoopRun`; both advance through
+All return a :class:`LoopRun`; all advance through
 :func:`decoupled.stepping.advance` (step budget, minimum step, finite state).
 :func:`run_arm_loop` does the same for an arm's per-actuator loop
 (:class:`decoupled.compiled.CompiledArmLoop`: the ``MultibodyPlant`` and one
@@ -228,7 +227,7 @@ def _run_native(loop, *, duration, config, record, max_steps, max_wall_time,
 
     if isinstance(loop, NativeLoop):
         native, loop = loop, loop.joint_loop
-        if record and not native.records_state:
+        if record and native.recorded != RECORDED:
             raise InputError("this NativeLoop was compiled without record=True")
     else:
         native = NativeLoop(loop, record=record)

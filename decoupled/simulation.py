@@ -169,10 +169,17 @@ def _native_loop(controller, plant_inertia, design_inertia, profile, friction,
                  friction_as_printed, record):
     from decoupled.compiled.native import NativeLoop
 
-    system = controllers.spec_of(controller).build(controller, design_inertia)
-    loop = JointLoop(system, plant_inertia=plant_inertia, profile=profile, friction=friction,
-                     friction_as_printed=friction_as_printed)
+    system, loop = _joint_loop(controller, plant_inertia, design_inertia, profile, friction,
+                               friction_as_printed)
     return system, NativeLoop(loop, record=record)
+
+
+def _joint_loop(controller, plant_inertia, design_inertia, profile, friction,
+                friction_as_printed):
+    """(the controller's system designed for ``design_inertia``, its JointLoop)."""
+    system = controllers.spec_of(controller).build(controller, design_inertia)
+    return system, JointLoop(system, plant_inertia=plant_inertia, profile=profile,
+                             friction=friction, friction_as_printed=friction_as_printed)
 
 
 def simulate(*, controller: ControllerParameters, plant_inertia: float,
@@ -258,10 +265,8 @@ def simulate(*, controller: ControllerParameters, plant_inertia: float,
                           stacklevel=2)
             engine = "compiled"
     if engine != "native":
-        system = spec.build(controller, design_inertia)
-        loop = JointLoop(system,
-                         plant_inertia=plant_inertia, profile=profile, friction=friction,
-                         friction_as_printed=friction_as_printed)
+        system, loop = _joint_loop(controller, plant_inertia, design_inertia, profile,
+                                   friction, friction_as_printed)
     run = run_loop(loop, engine=engine, duration=duration, config=config, record=record,
                    max_steps=max_steps, max_wall_time=max_wall_time,
                    what=f"{name} simulation")

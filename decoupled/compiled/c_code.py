@@ -88,18 +88,21 @@ class _Translation:
                 pieces = []
                 continue
             if not stack:
-                break
+                raise self._unbalanced(printed)
             inside, pieces = "".join(pieces), stack.pop()
             name = _TRAILING_NAME.search(pieces[-1])
             if name is not None:
                 pieces[-1] = pieces[-1][:name.start()]
             pieces.append(self._temporary(name and name.group(0), inside))
-        else:
-            if not stack:
-                pieces.append(printed[last:])
-                return self._c("".join(pieces).strip())
-        raise InputError("the native engine cannot read the loop's expression (unbalanced "
-                         f"parentheses): {printed[:60]!r}")
+        if stack:
+            raise self._unbalanced(printed)
+        pieces.append(printed[last:])
+        return self._c("".join(pieces).strip())
+
+    @staticmethod
+    def _unbalanced(printed: str) -> InputError:
+        return InputError("the native engine cannot read the loop's expression (unbalanced "
+                          f"parentheses): {printed[:60]!r}")
 
 
 _TEMPORARY = re.compile(r"\bv\d+\b")

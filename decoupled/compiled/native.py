@@ -7,15 +7,18 @@ expression trees are interpreted at every derivative evaluation (2–3 µs).
 computed once, every number a parameter, so that loops of one structure
 share one library), compiles them with the system's C compiler once per
 structure (:mod:`decoupled.compiled.c_build`), and integrates them with
-``native_integrator.c``: Drake's ``runge_kutta3``, ``runge_kutta5`` and
-``explicit_euler`` with Drake's step-size control and step boundaries, so
+``native_integrator.c``: Drake's ``runge_kutta3`` and ``runge_kutta5`` (error
+control), ``runge_kutta2`` and ``explicit_euler`` (fixed steps) with Drake's
+step-size control and step boundaries, so
 that it takes the steps the compiled engine takes and gives its numbers
 (the tests hold them to 1e-9). :class:`NativeSimulator` has the part of
 ``Simulator``'s interface that :func:`decoupled.stepping.advance` uses, so
 the step budget, the minimum step and the divergence checks are the same.
 
-Needs a C compiler: ``$CC``, else ``cc``; without one the engine is refused
-with an :class:`~decoupled.errors.InputError` (nothing falls back silently).
+Needs a C compiler: ``$CC``, else ``cc``; without one, or where a loop
+cannot be built, ``engine="native"`` is refused with an
+:class:`~decoupled.errors.InputError` and ``"auto"`` runs the compiled engine
+(with a warning in the second case).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import math
 
 import numpy as np
 
-from decoupled.compiled.c_build import compiler, compiler_available, library
+from decoupled.compiled.c_build import library
 from decoupled.compiled.c_code import c_source
 from decoupled.compiled.joint_loop import RECORDED, flat_equations
 from decoupled.errors import InputError
@@ -151,7 +154,7 @@ class NativeSimulator:
         self._log = np.empty((1024, loop.num_signals))
         self._log_pointers()
         pointer = ctypes.POINTER(ctypes.c_double)
-        self._p = loop.parameters.ctypes.data_as(pointer)
+        self._p = loop.parameters_pointer
         self._k1 = np.zeros(len(self._x))   # ẋ at the last logged sample
         self._xp = self._x.ctypes.data_as(pointer)
         self._sp = s.ctypes.data_as(pointer)
@@ -237,12 +240,12 @@ class NativeLoop:
         self.library = library(source)
         self.parameters.setflags(write=False)   # shared by every run of this loop
         self._reported_size = start
-        self._parameters_p = self.parameters.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self.parameters_pointer = self.parameters.ctypes.data_as(
+            ctypes.POINTER(ctypes.c_double))
         self.flat, self.profile = flat, profile
         self.num_signals = len(signals)
         self.event_period = profile.switch_times[0]
         self.joint_loop = loop
-        self.records_state = record
 
     def initial_state(self) -> np.ndarray:
         return self.flat.initial_state(None)
@@ -252,7 +255,7 @@ class NativeLoop:
         pointer = ctypes.POINTER(ctypes.c_double)
         x = np.ascontiguousarray(state, dtype=float)
         xdot, y = np.empty(len(self.flat.state)), np.empty(self.num_signals)
-        self.library.evaluate(self.parameters.ctypes.data_as(pointer), time,
+        self.library.evaluate(self.parameters_pointer, time,
                               x.ctypes.data_as(pointer), xdot.ctypes.data_as(pointer),
                               y.ctypes.data_as(pointer))
         return xdot, y
@@ -262,7 +265,8 @@ class NativeLoop:
         if all(name in self._slices for name in names):
             # A buffer per call: one loop may serve several threads (ctypes releases the GIL).
             out = np.empty(self._reported_size)
-            self.library.outputs(self._parameters_p, context.get_time(), context.state_pointer,
+            self.library.outputs(self.parameters_pointer, context.get_time(),
+                                 context.state_pointer,
                                  out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
             return {name: out[self._slices[name]] for name in names}
         env = dict(zip(self.flat.state, context.CopyToVector(), strict=True))
@@ -274,5 +278,4 @@ class NativeLoop:
         return peak_magnitude(times, data[-1], self.profile.switch_times)
 
 
-__all__ = ["ERROR_CONTROLLED", "SCHEMES", "NativeLoop", "NativeSimulator", "c_source",
-           "compiler", "compiler_available", "library", "unsupported"]
+__all__ = ["ERROR_CONTROLLED", "SCHEMES", "NativeLoop", "NativeSimulator", "unsupported"]
