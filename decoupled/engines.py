@@ -16,14 +16,17 @@ the result names the engine that ran.
 
 All return a :class:`LoopRun`; all advance through
 :func:`decoupled.stepping.advance` (step budget, minimum step, finite state).
-:func:`run_arm_loop` does the same for an arm's per-actuator loop
-(:class:`decoupled.compiled.CompiledArmLoop`: the ``MultibodyPlant`` and one
-C++ system for everything else), returning an :class:`ArmRun`.
+:func:`run_arm_loop` does the same for an arm's per-actuator loop, returning an
+:class:`ArmRun`: compiled, :class:`decoupled.compiled.CompiledArmLoop` (the
+``MultibodyPlant`` and one C++ system for everything else); native,
+:class:`decoupled.compiled.native_arm.NativeArmLoop` (the plant's equations of
+motion, taken from the plant on symbolic scalars, compiled with the rest).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -251,6 +254,7 @@ class ArmRun:
             plant's input (per Drake actuator × N, N·m); plant_state: [q; v]
             (× N, rad, rad/s); desired_state: [φd; φ̇d] (2n × N).
         steps, derivative_evaluations, wall_time: as LoopRun.
+        engine: the engine that ran ("native", "compiled" or "diagram").
     """
 
     ise: np.ndarray
@@ -265,22 +269,48 @@ class ArmRun:
     steps: int
     derivative_evaluations: int
     wall_time: float
+    engine: str
 
 
 _ARM_LOGGED = ("plant_state", "desired_state", "actuation")
 
 
-def run_arm_loop(loop, *, engine: str = "compiled", horizon: float,
+def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
                  config: SimulatorConfig, max_steps: int,
                  max_wall_time: float = DEFAULT_MAX_WALL_TIME, what: str) -> ArmRun:
     """Runs an arm's closed loop (an ArmLoop, or with the "diagram" engine any
-    ArmDiagram) from rest at its reference's φ0 over [0, horizon] (s)."""
-    if engine == "native":
-        raise InputError("the native engine runs one joint's loop; an arm's loop runs on "
-                         "the compiled or the diagram engine")
-    if engine == "auto":
-        engine = "compiled"
-    run = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}[check_engine(engine)]
+    ArmDiagram) from rest at its reference's φ0 over [0, horizon] (s).
+
+    ``engine``: "native" (:class:`~decoupled.compiled.native_arm.NativeArmLoop`:
+    the plant's equations of motion compiled too), "compiled" (the plant and
+    one C++ system for the rest), "diagram", or "auto" (the default): native
+    where a C compiler is found and the native engine models the plant and
+    has the integrator, else compiled. The native engine's numbers are the
+    compiled engine's to rounding (not bit for bit: its forward dynamics is a
+    Cholesky solve, the plant's an articulated-body algorithm).
+
+    Raises:
+        InputError: on an unknown engine, or "native" where it cannot run.
+        SimulationError: as :func:`decoupled.stepping.advance`.
+    """
+    resolved = check_engine(engine, config)
+    if resolved == "native":
+        from decoupled.compiled.c_build import BuildError
+        from decoupled.compiled.native_arm import NativeArmLoop, NativeArmUnsupported
+
+        try:
+            native = NativeArmLoop(loop)
+        except (NativeArmUnsupported, BuildError) as e:
+            if engine == "native":
+                raise
+            if isinstance(e, BuildError):
+                warnings.warn(f"{e}; running the compiled engine instead", RuntimeWarning,
+                              stacklevel=2)
+            resolved = "compiled"
+        else:
+            return _run_arm_native(native, horizon=horizon, config=config,
+                                   max_steps=max_steps, max_wall_time=max_wall_time, what=what)
+    run = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}[resolved]
     return run(loop, horizon=horizon, config=config, max_steps=max_steps,
                max_wall_time=max_wall_time, what=what)
 
@@ -302,7 +332,7 @@ def _run_arm_diagram(loop, *, horizon, config, max_steps, max_wall_time, what) -
                   actuation=logs["actuation"].data().copy(),
                   plant_state=logs["plant_state"].data().copy(),
                   desired_state=logs["desired_state"].data().copy(),
-                  wall_time=wall_time, **_statistics(simulator))
+                  wall_time=wall_time, engine="diagram", **_statistics(simulator))
 
 
 def _run_arm_compiled(loop, *, horizon, config, max_steps, max_wall_time, what) -> ArmRun:
@@ -326,4 +356,25 @@ def _run_arm_compiled(loop, *, horizon, config, max_steps, max_wall_time, what) 
                   control=signals["control"], actuation=signals["actuation"],
                   plant_state=signals["plant_state"],
                   desired_state=np.concatenate([desired[:, 0], desired[:, 1]]),
-                  wall_time=wall_time, **_statistics(simulator))
+                  wall_time=wall_time, engine="compiled", **_statistics(simulator))
+
+
+def _run_arm_native(native, *, horizon, config, max_steps, max_wall_time, what) -> ArmRun:
+    from decoupled.compiled.native import NativeSimulator
+
+    loop = native.loop
+    simulator = NativeSimulator(native, config, native.initial_state())
+    wall_time = advance(simulator, horizon, max_steps=max_steps,
+                        max_wall_time=max_wall_time, what=what,
+                        check=DivergenceBound(loop.reference.profiles,
+                                              _compiled_errors(native, "actuator_state")))
+    signals = native.signals(simulator)
+    values = native.values(simulator.get_context(), ("ise", "joule", "tracking_error"))
+    desired = np.array([bang_bang_samples(p, signals["time"]) for p in loop.reference.profiles])
+    return ArmRun(ise=values["ise"], joule=values["joule"],
+                  max_torque=native.max_torque(simulator),
+                  final_error=values["tracking_error"], time=signals["time"],
+                  control=signals["control"], actuation=signals["actuation"],
+                  plant_state=signals["plant_state"],
+                  desired_state=np.concatenate([desired[:, 0], desired[:, 1]]),
+                  wall_time=wall_time, engine="native", **_statistics(simulator))

@@ -113,10 +113,10 @@ def test_the_resolution_falls_back_to_an_a_priori_bound(monkeypatch):
 
     real = compare._predict
 
-    def tighter_fails(design, reference, friction, horizon, config, record):
+    def tighter_fails(design, reference, friction, horizon, config, record, *engine):
         if config.accuracy < 1e-6:
             raise SimulationError("the tighter run failed (simulated)")
-        return real(design, reference, friction, horizon, config, record)
+        return real(design, reference, friction, horizon, config, record, *engine)
 
     monkeypatch.setattr(compare, "_predict", tighter_fails)
     v = validate("2r_decoupled", options=ValidationOptions(controller="mrac"))

@@ -82,6 +82,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                       help="also time one control evaluation of the computed-torque and the "
                       "per-joint controllers (a microbenchmark, a few seconds)")
     add_budget_arguments(runs, max_steps=DEFAULT_MAX_STEPS)
+    runs.add_argument("--engine", choices=("auto", "native", "compiled", "diagram"),
+                      default="auto",
+                      help="what runs each arm's per-actuator loop and the predictions: "
+                      "auto (default): native where a C compiler is found and the native "
+                      "engine models the plant, else compiled; native: the loop and the "
+                      "plant's equations of motion (taken from the MultibodyPlant) as "
+                      "machine code; compiled: the MultibodyPlant and one C++ system for "
+                      "the rest; diagram: the loop's Diagram. The computed-torque baseline "
+                      "runs as a Diagram")
     runs.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE, metavar="R",
                       help="allowed relative difference between the redesigned arm and "
                       f"its prediction (default {DEFAULT_TOLERANCE:g})")
@@ -112,7 +121,7 @@ def options_from(args):
         enforce_effort_limits=args.enforce_effort_limits,
         computed_torque=not args.no_computed_torque, timing=args.timing,
         tolerance=args.tolerance, record=bool(args.plot), max_steps=args.max_steps,
-        max_wall_time=args.max_wall_time)
+        max_wall_time=args.max_wall_time, engine=args.engine)
 
 
 def run(args) -> int:

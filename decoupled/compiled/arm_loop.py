@@ -51,6 +51,31 @@ def reference_substitutes(diagram: Diagram, time: Variable) -> dict:
     return {s: bang_bang_expressions(s.profile, time) for s in bang_bang_sources(diagram)}
 
 
+def arm_equations(loop: Diagram, plant: MultibodyPlant) -> tuple[FlatDiagram, list[Variable]]:
+    """(the FlatDiagram of ``loop`` around ``plant``, the Variables that stand
+    for the plant's state [q; v]): the references in closed form, the plant's
+    state output as those variables.
+
+    Raises:
+        InputError: if the loop cannot be flattened, or it drives another input
+            of the plant than its actuation.
+    """
+    time = Variable("t")
+    state = [Variable(f"plant_x{i}") for i in range(plant.num_multibody_states())]
+    outputs = [None] * plant.num_output_ports()
+    outputs[plant.get_state_output_port().get_index()] = [Expression(v) for v in state]
+    substitutes = reference_substitutes(loop, time)
+    substitutes[plant] = outputs
+    flat = FlatDiagram(loop, time=time, substitutes=substitutes)
+    for index in range(plant.num_input_ports()):
+        port = plant.get_input_port(index)
+        if index != plant.get_actuation_input_port().get_index() and \
+                (plant, port.get_index()) in loop.connection_map():
+            raise InputError(f"the compiled arm loop drives only the plant's actuation; "
+                             f"'{port.get_name()}' is connected too")
+    return flat, state
+
+
 class CompiledArmLoop(Diagram):
     """``loop``'s plant (cloned) closed by the rest of ``loop`` as one C++ system.
 
@@ -68,20 +93,8 @@ class CompiledArmLoop(Diagram):
 
     def __init__(self, loop: Diagram, plant: MultibodyPlant):
         super().__init__()
-        time = Variable("t")
-        nx = plant.num_multibody_states()
-        state = [Variable(f"plant_x{i}") for i in range(nx)]
-        outputs = [None] * plant.num_output_ports()
-        outputs[plant.get_state_output_port().get_index()] = [Expression(v) for v in state]
-        substitutes = reference_substitutes(loop, time)
-        substitutes[plant] = outputs
-        flat = FlatDiagram(loop, time=time, substitutes=substitutes)
-        for index in range(plant.num_input_ports()):
-            port = plant.get_input_port(index)
-            if index != plant.get_actuation_input_port().get_index() and \
-                    (plant, port.get_index()) in loop.connection_map():
-                raise InputError(f"the compiled arm loop drives only the plant's actuation; "
-                                 f"'{port.get_name()}' is connected too")
+        flat, state = arm_equations(loop, plant)
+        time, nx = flat.time, len(state)
         control = list(flat.output("control"))
         # The actuation u = B (…) is a constant matrix in the loop; kept as a C++
         # MatrixGain after the equations it costs one product instead of one

@@ -55,6 +55,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from decoupled import controllers
 from decoupled.comparison import METRICS, relative_difference
 from decoupled.decoupling import DecouplingReport, check_decoupling
+from decoupled.engines import check_engine
 from decoupled.errors import DecoupledError, InputError, SimulationError
 from decoupled.scenarios import arm as paper_arm
 from decoupled.scenarios import robot as bundled_robot
@@ -136,6 +137,10 @@ class ValidationOptions:
         max_steps: integrator step budget of each multibody run.
         max_wall_time: wall-time budget of each multibody run (s).
         check_samples: configurations of the decoupling check.
+        engine: what runs the per-actuator loops and their predictions:
+            "auto" (default), "native", "compiled" or "diagram" (see
+            :mod:`decoupled.engines`); the computed-torque baseline always
+            runs as a Diagram.
     """
 
     controller: Any = "lqr"
@@ -158,8 +163,10 @@ class ValidationOptions:
     max_steps: int = DEFAULT_MAX_STEPS
     max_wall_time: float = DEFAULT_MAX_WALL_TIME
     check_samples: int = DEFAULT_CHECK_SAMPLES
+    engine: str = "auto"
 
     def __post_init__(self):
+        check_engine(self.engine)
         if not (math.isfinite(self.tolerance) and self.tolerance > 0):
             raise InputError(f"tolerance must be positive, got {self.tolerance}")
         if self.horizon is not None and not (math.isfinite(self.horizon) and self.horizon > 0):
@@ -195,7 +202,7 @@ class ValidationOptions:
                 "tolerance": self.tolerance,
                 "integrator": integrator_description(self.config or default_simulator_config()),
                 "max_steps": self.max_steps, "max_wall_time": self.max_wall_time,
-                "check_samples": self.check_samples}
+                "check_samples": self.check_samples, "engine": self.engine}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -495,10 +502,10 @@ def _friction_of(friction, i: int):
 
 
 def _predict(design: ArmDesign, reference: ArmReference, friction, horizon, config,
-             record) -> tuple[SimulationResult, ...]:
+             record, engine: str = "auto") -> tuple[SimulationResult, ...]:
     return tuple(simulate(controller=p, plant_inertia=plant, design_inertia=inertia,
                           profile=profile, friction=_friction_of(friction, i),
-                          duration=horizon, config=config, record=record)
+                          duration=horizon, config=config, record=record, engine=engine)
                  for i, (p, inertia, plant, profile) in enumerate(zip(
                      design.parameters, design.inertias, design.plant_inertias,
                      reference.profiles)))
@@ -546,12 +553,14 @@ def _timing_inputs(reference: ArmReference):
 
 
 def _simulate_or_record(loop, reference: ArmReference, horizon, config,
-                        options: ValidationOptions, *, raise_failure: bool = False):
+                        options: ValidationOptions, *, engine: str | None = None,
+                        raise_failure: bool = False):
     """The arm loop's run, or (unless ``raise_failure``) a failed ArmResult
     that records why it failed."""
     try:
         return simulate_arm(loop=loop, horizon=horizon, config=config,
-                            max_steps=options.max_steps, max_wall_time=options.max_wall_time)
+                            max_steps=options.max_steps, max_wall_time=options.max_wall_time,
+                            engine=engine)
     except SimulationError as e:
         if raise_failure:
             raise
@@ -611,8 +620,9 @@ def _run_arm(model, role: str, options: ValidationOptions, *, gains, friction, c
     # The original arm is what the redesign is compared with: if its loop fails
     # (e.g. saturated), that is a finding, recorded rather than raised.
     run = _simulate_or_record(loop, reference, horizon, config, options,
-                              raise_failure=raise_failure)
-    prediction = _predict(design, reference, friction, horizon, config, options.record)
+                              engine=options.engine, raise_failure=raise_failure)
+    prediction = _predict(design, reference, friction, horizon, config, options.record,
+                          options.engine)
     # The plant is in the loop now; evaluated on a context of its own it gives
     # the same torques as a freshly loaded copy (tested).
     dynamics = reference_torques(model, reference, design.plant_inertias)

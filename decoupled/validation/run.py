@@ -162,12 +162,12 @@ def simulate_arm(*, loop, horizon: float | None = None,
             saturated or nearly unstable loop can make error control take
             tiny steps for minutes).
         max_wall_time: wall-time budget of the run (s).
-        engine: "compiled" (the plant and one C++ system for the rest, the
-            same numbers; see :mod:`decoupled.engines`) or "diagram" (the
-            loop's Diagram itself). Default: compiled for an ArmLoop, diagram
-            for the computed-torque loop (its controller's MultibodyPlant
-            compiles to inverse-dynamics expressions so large that the
-            Diagram is faster).
+        engine: "auto", "native", "compiled" or "diagram" (see
+            :func:`decoupled.engines.run_arm_loop`). Default: auto for an
+            ArmLoop, diagram for the computed-torque loop (its controller's
+            MultibodyPlant compiles to inverse-dynamics expressions so large
+            that the Diagram is faster). ``parameters["engine"]`` names the
+            engine that ran.
 
     Raises:
         InputError: on a non-positive horizon.
@@ -185,7 +185,7 @@ def simulate_arm(*, loop, horizon: float | None = None,
     if engine is None:
         from decoupled.validation.arm_loop import ArmLoop  # (arm_loop imports this module)
 
-        engine = "compiled" if isinstance(loop, ArmLoop) else "diagram"
+        engine = "auto" if isinstance(loop, ArmLoop) else "diagram"
     try:
         run = run_arm_loop(loop, engine=engine, horizon=horizon, config=config,
                            max_steps=max_steps, max_wall_time=max_wall_time,
@@ -215,7 +215,7 @@ def simulate_arm(*, loop, horizon: float | None = None,
 
     peaks, limits, warnings = _check_limits(loop, trace)
     parameters = {"horizon": horizon, "reference": reference.to_dict(),
-                  "integrator": integrator_description(config),
+                  "integrator": integrator_description(config), "engine": run.engine,
                   **getattr(loop, "description", dict)()}
     joints = tuple(JointMetrics(joint=names[i], ise=float(ise[i]), joule=float(joule[i]),
                                 max_torque=float(max_torque[i]),

@@ -1,0 +1,254 @@
+"""An arm's closed loop — the ``MultibodyPlant`` too — as machine code.
+
+:class:`~decoupled.compiled.arm_loop.CompiledArmLoop` keeps the arm's
+``MultibodyPlant`` and runs everything else as one ``SymbolicVectorSystem``
+in Drake's ``Simulator``. :class:`NativeArmLoop` compiles the plant as well:
+its equations of motion are taken from the plant itself on symbolic scalars
+(``MultibodyPlant.ToSymbolic()``: the mass matrix ``CalcMassMatrix``, the
+bias ``CalcBiasTerm``, gravity ``CalcGravityGeneralizedForces``, the joints'
+damping, the actuation matrix and effort limits),
+
+    q̇ = v,   M(q) v̇ = B clamp(u) + τg(q) − C(q, v) v − D v,
+
+written as C beside the controllers', references' and metrics' equations
+(the same :class:`~decoupled.compiled.flatten.FlatDiagram`), M v̇ = b solved
+by a Cholesky factorization at every evaluation, and integrated by the native
+engine's integrator (:mod:`decoupled.compiled.native`) with Drake's step-size
+control.
+
+The plant's own ``CalcTimeDerivatives`` stays the judge: at build time the
+compiled forward dynamics are compared with it at random states
+(:meth:`NativeArmLoop.check_plant`), so a plant with anything these
+equations leave out (a joint type other than revolute or prismatic, a force
+element, a discrete plant) is refused by name instead of simulated wrongly.
+The numbers are not the compiled engine's bit for bit (the plant's
+articulated-body algorithm rounds differently from a Cholesky solve), but
+agree with them to the integration accuracy and far below (tests).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+from pydrake.symbolic import Expression
+from pydrake.symbolic import max as symbolic_max
+from pydrake.symbolic import min as symbolic_min
+
+from decoupled.compiled.arm_loop import arm_equations, bang_bang_sources
+from decoupled.compiled.c_build import library
+from decoupled.compiled.c_code import equations_source
+from decoupled.compiled.guards import bounded
+from decoupled.errors import InputError
+from decoupled.systems.metrics import peak_magnitude
+
+PLANT_CHECK_TOLERANCE = 1e-9
+"""Largest difference, relative to 1 + |v̇|, between the compiled forward
+dynamics and the plant's ``CalcTimeDerivatives`` at the check's states."""
+
+_JOINT_TYPES = ("revolute", "prismatic", "weld")
+
+
+class NativeArmUnsupported(InputError):
+    """The native engine cannot run this arm's loop (``auto`` then runs the
+    compiled engine)."""
+
+
+def _plant_support(plant) -> None:
+    if plant.time_step() > 0:
+        raise NativeArmUnsupported("the native engine runs continuous-time plants; this "
+                                   "MultibodyPlant is discrete (time_step > 0)")
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.type_name() not in _JOINT_TYPES:
+            raise NativeArmUnsupported(
+                f"the native engine models revolute and prismatic joints; joint "
+                f"'{joint.name()}' is {joint.type_name()}")
+
+
+def plant_equations(plant, state) -> tuple[list, list, callable]:
+    """(q̇, the mass matrix M row by row, b(u)) of ``plant``'s continuous
+    dynamics as expressions of ``state`` (Variables for [q; v]) and of the
+    actuation u (a list of expressions given to b): M v̇ = b(u).
+
+    Raises:
+        NativeArmUnsupported: for a discrete plant or a joint that is neither
+            revolute, prismatic nor welded.
+    """
+    _plant_support(plant)
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    symbolic = plant.ToSymbolic()
+    context = symbolic.CreateDefaultContext()
+    q = np.array([Expression(x) for x in state[:nq]])
+    v = np.array([Expression(x) for x in state[nq:]])
+    symbolic.SetPositions(context, q)
+    symbolic.SetVelocities(context, v)
+    mass = symbolic.CalcMassMatrix(context)
+    bias = symbolic.CalcBiasTerm(context)
+    gravity = symbolic.CalcGravityGeneralizedForces(context)
+    damping = np.zeros(nv)
+    float_context = plant.CreateDefaultContext()
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities():
+            damping[joint.velocity_start():joint.velocity_start() + joint.num_velocities()] = \
+                joint.GetDampingVector(float_context)
+    actuation = plant.MakeActuationMatrix()
+    limits = [plant.get_joint_actuator(i).effort_limit()
+              for i in plant.GetJointActuatorIndices()]
+
+    def right_hand_side(u) -> list:
+        clamped = [symbolic_min(symbolic_max(ui, -e), e) if np.isfinite(e) else ui
+                   for ui, e in zip(u, limits, strict=True)]
+        b = []
+        for i in range(nv):
+            total = gravity[i] - bias[i]
+            for j in np.flatnonzero(actuation[i]):
+                total = total + actuation[i, j] * clamped[j]
+            if damping[i]:
+                total = total - damping[i] * v[i]
+            b.append(total)
+        return b
+
+    return list(v), [mass[i, j] for i in range(nv) for j in range(nv)], right_hand_side
+
+
+class NativeArmLoop:
+    """An ArmLoop's equations — controllers, references, metrics and the
+    plant — as compiled C, with what it logs at every step.
+
+    What :func:`decoupled.engines.run_arm_loop` uses of it: :meth:`values`,
+    :meth:`signals`, :meth:`max_torque`, :meth:`initial_state`, and the
+    attributes a :class:`~decoupled.compiled.native.NativeSimulator` reads.
+    The state is [q; v; the loop's own continuous state], the order of the
+    compiled engine's Diagram.
+
+    Raises:
+        NativeArmUnsupported: for a plant these equations do not model, or a
+            loop whose references switch at several periods.
+        InputError: if the loop cannot be flattened or compiled.
+    """
+
+    REPORTED = ("actuator_state", "desired_state", "ise", "joule", "tracking_error")
+    """The loop's output ports compiled for :meth:`values`."""
+
+    def __init__(self, loop):
+        plant = loop.plant
+        sources = bang_bang_sources(loop)
+        periods = sorted({s.profile.switch_times[0] for s in sources})
+        if len(periods) > 1:
+            raise NativeArmUnsupported("the native engine puts step boundaries at one period; "
+                                       "this loop's references switch at "
+                                       + ", ".join(f"{p:g}" for p in periods) + " s")
+        flat, plant_state = arm_equations(loop, plant)
+        qdot, mass, right_hand_side = plant_equations(plant, plant_state)
+        u = list(flat.output("actuation"))
+        nx_plant = len(plant_state)
+        control = list(flat.output("control"))
+        signals = [*control, *u, *[Expression(x) for x in plant_state]]
+        reported = [flat.output(name) for name in self.REPORTED]
+        self._slices, start = {}, 0
+        for name, expressions in zip(self.REPORTED, reported, strict=True):
+            self._slices[name] = slice(start, start + len(expressions))
+            start += len(expressions)
+        dynamics = [*qdot, *right_hand_side(u), *[bounded(d) for d in flat.dynamics]]
+        source, self.parameters = equations_source(
+            flat.time, [*plant_state, *flat.state], dynamics, signals,
+            np.concatenate(reported), mass_matrix=(len(qdot), mass))
+        self.library = library(source)
+        self.parameters.setflags(write=False)
+        self.parameters_pointer = self.parameters.ctypes.data_as(
+            ctypes.POINTER(ctypes.c_double))
+        self._reported_size = start
+        self._rows = {"control": slice(0, len(control)),
+                      "actuation": slice(len(control), len(control) + len(u)),
+                      "plant_state": slice(len(control) + len(u), len(signals))}
+        self.num_signals = len(signals)
+        self.event_period = periods[0] if periods else 0.0
+        self.switch_times = tuple(sorted({t for s in sources for t in s.profile.switch_times}))
+        self.flat, self.loop, self.plant = flat, loop, plant
+        self._nx_plant = nx_plant
+        self.check_plant()
+
+    def initial_state(self, loop_context=None) -> np.ndarray:
+        """[q; v; z] from ``loop_context`` (a context of the loop), by default
+        the loop's own initial state (its ``set_initial_state``)."""
+        if loop_context is None:
+            loop_context = self.loop.CreateDefaultContext()
+            self.loop.set_initial_state(loop_context)
+        plant_context = self.plant.GetMyContextFromRoot(loop_context)
+        return np.concatenate([self.plant.GetPositionsAndVelocities(plant_context),
+                               self.flat.initial_state(loop_context)])
+
+    def evaluate(self, time: float, state) -> tuple[np.ndarray, np.ndarray]:
+        """(ẋ, the logged signals [τφ; u; q; v]) at ``time`` (s) and ``state``."""
+        pointer = ctypes.POINTER(ctypes.c_double)
+        x = np.ascontiguousarray(state, dtype=float)
+        xdot, y = np.empty(len(x)), np.empty(self.num_signals)
+        self.library.evaluate(self.parameters_pointer, time, x.ctypes.data_as(pointer),
+                              xdot.ctypes.data_as(pointer), y.ctypes.data_as(pointer))
+        return xdot, y
+
+    def check_plant(self, samples: int = 4, seed: int = 0) -> None:
+        """Compares the compiled v̇ with the plant's ``CalcTimeDerivatives``
+        at ``samples`` random states (and the actuation the loop commands
+        there: the tracking errors are made large, so that effort limits, if
+        any, are reached).
+
+        Raises:
+            NativeArmUnsupported: naming the largest difference, if above
+                :data:`PLANT_CHECK_TOLERANCE`.
+        """
+        rng = np.random.default_rng(seed)
+        x0 = self.initial_state()
+        n = self._nx_plant
+        context = self.plant.CreateDefaultContext()
+        actuation = self.plant.get_actuation_input_port()
+        derivatives = self.plant.AllocateTimeDerivatives()
+        worst = 0.0
+        for k in range(samples):
+            x = x0.copy()
+            x[:n] += rng.uniform(-1.0, 1.0, n) * (1 + k)
+            time = float(rng.uniform(0, 1))
+            xdot, y = self.evaluate(time, x)
+            self.plant.SetPositionsAndVelocities(context, x[:n])
+            actuation.FixValue(context, y[self._rows["actuation"]])
+            self.plant.CalcTimeDerivatives(context, derivatives)
+            expected = derivatives.CopyToVector()
+            worst = max(worst, float(np.max(np.abs(xdot[:n] - expected) /
+                                            (1 + np.abs(expected)))))
+        if not worst <= PLANT_CHECK_TOLERANCE:
+            raise NativeArmUnsupported(
+                f"the native engine's equations of '{self.loop.model.name}' differ from the "
+                f"MultibodyPlant's by {worst:.3g} (relative) at a check state: the plant has "
+                "something they do not model; use the compiled engine")
+
+    def values(self, context, names) -> dict[str, np.ndarray]:
+        """The loop's output ports ``names`` (of :data:`REPORTED`) at the time
+        and state of ``context`` (a NativeSimulator's)."""
+        unknown = [name for name in names if name not in self._slices]
+        if unknown:
+            raise InputError(f"the native arm loop reports {', '.join(self.REPORTED)}, "
+                             f"not {', '.join(unknown)}")
+        out = np.empty(self._reported_size)
+        self.library.outputs(self.parameters_pointer, context.get_time(),
+                             context.state_pointer,
+                             out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        return {name: out[self._slices[name]] for name in names}
+
+    def signals(self, simulator) -> dict[str, np.ndarray]:
+        """At every step so far: "time" (s), "control" (τφ, N·m), "actuation"
+        (the plant's input, N·m) and "plant_state" [q; v] (rad, rad/s)."""
+        times, data = simulator.signals()
+        return {"time": times.copy(),
+                **{name: data[rows].copy() for name, rows in self._rows.items()}}
+
+    def max_torque(self, simulator) -> np.ndarray:
+        """max |τφ| (N·m) per actuator, refined between the steps as the
+        Diagram's metrics do."""
+        times, data = simulator.signals()
+        return np.array([peak_magnitude(times, row, self.switch_times)
+                         for row in data[self._rows["control"]]])
+
+
+__all__ = ["PLANT_CHECK_TOLERANCE", "NativeArmLoop", "NativeArmUnsupported", "plant_equations"]
