@@ -16,7 +16,7 @@ from decoupled.compiled import c_build
 from decoupled.compiled.c_code import c_source
 from decoupled.compiled.joint_loop import RECORDED
 from decoupled.compiled.native import NativeLoop, NativeSimulator
-from decoupled.engines import check_engine, run_arm_loop
+from decoupled.engines import check_engine
 from decoupled.errors import InputError
 from decoupled.loop import JointLoop
 from decoupled.scenarios import arm
@@ -287,13 +287,6 @@ def test_integrators_the_native_engine_lacks_are_refused_and_auto_uses_compiled(
         simulate(**kwargs, config=config, engine="native")
     if config.integration_scheme == "radau3":
         assert simulate(**kwargs, config=config).parameters["engine"] == "compiled"
-
-
-def test_an_arm_loop_is_refused_by_name():
-    with pytest.raises(InputError, match=r"^the native engine runs one joint's loop; an "
-                       r"arm's loop runs on the compiled or the diagram engine"):
-        run_arm_loop(None, engine="native", horizon=1.0, config=None, max_steps=10,
-                     what="arm")
 
 
 def test_the_step_budget_and_minimum_step_hold_on_native():

@@ -189,31 +189,32 @@ class NativeArmLoop:
                               xdot.ctypes.data_as(pointer), y.ctypes.data_as(pointer))
         return xdot, y
 
-    def check_plant(self, samples: int = 4, seed: int = 0) -> None:
-        """Compares the compiled v̇ with the plant's ``CalcTimeDerivatives``
-        at ``samples`` random states (and the actuation the loop commands
-        there: the tracking errors are made large, so that effort limits, if
-        any, are reached).
+    def check_plant(self, plant=None, *, samples: int = 4, seed: int = 0) -> None:
+        """Compares the compiled v̇ with ``plant``'s ``CalcTimeDerivatives``
+        (default: the loop's plant) at ``samples`` random states and the
+        actuation the loop commands there (the tracking errors are made
+        large, so that effort limits, if any, are reached).
 
         Raises:
             NativeArmUnsupported: naming the largest difference, if above
                 :data:`PLANT_CHECK_TOLERANCE`.
         """
+        plant = self.plant if plant is None else plant
         rng = np.random.default_rng(seed)
         x0 = self.initial_state()
         n = self._nx_plant
-        context = self.plant.CreateDefaultContext()
-        actuation = self.plant.get_actuation_input_port()
-        derivatives = self.plant.AllocateTimeDerivatives()
+        context = plant.CreateDefaultContext()
+        actuation = plant.get_actuation_input_port()
+        derivatives = plant.AllocateTimeDerivatives()
         worst = 0.0
         for k in range(samples):
             x = x0.copy()
             x[:n] += rng.uniform(-1.0, 1.0, n) * (1 + k)
             time = float(rng.uniform(0, 1))
             xdot, y = self.evaluate(time, x)
-            self.plant.SetPositionsAndVelocities(context, x[:n])
+            plant.SetPositionsAndVelocities(context, x[:n])
             actuation.FixValue(context, y[self._rows["actuation"]])
-            self.plant.CalcTimeDerivatives(context, derivatives)
+            plant.CalcTimeDerivatives(context, derivatives)
             expected = derivatives.CopyToVector()
             worst = max(worst, float(np.max(np.abs(xdot[:n] - expected) /
                                             (1 + np.abs(expected)))))
