@@ -21,9 +21,9 @@ Three measurements, each against a peer timed in the same run:
    ``--baseline TREE`` the same command from another source tree (e.g. a
    ``git archive`` of the previous version) is run alternately with it.
 3. ``decoupled validate --robot kr16 --controller lqr``'s simulation of the
-   redesigned arm against a plain Drake script closing the same loop
-   (:mod:`plain_drake_arm`: MultibodyPlant, one C++ MatrixGain controller,
-   RK3), interleaved, median of ``--repeats``.
+   redesigned arm (engine auto, and compiled) against a plain Drake script
+   closing the same loop (:mod:`plain_drake_arm`: MultibodyPlant, one C++
+   MatrixGain controller, RK3), interleaved, median of ``--repeats``.
 
     python benchmarks/speed.py [--repeats 5] [--baseline TREE] [--out benchmarks/speed]
 
@@ -242,25 +242,39 @@ def reproduce_runs(repeats: int, baseline: str | None = None) -> dict:
 
 
 def kr16(repeats: int) -> dict:
+    """validate's arm run on each engine and the plain Drake script, interleaved:
+    the simulation (AdvanceTo) and the whole run (loading, design, the loop,
+    the engine's build, the simulation)."""
     from decoupled.validation import build_decoupled_loop, simulate_arm
 
-    def ours():
+    def ours(engine):
+        start = time.perf_counter()
         loop = build_decoupled_loop("kr16_decoupled", "lqr", gains="3r")
-        result = simulate_arm(loop=loop)
-        return {"wall_s": result.wall_time, "steps": result.steps,
+        result = simulate_arm(loop=loop, engine=engine)
+        return {"wall_s": result.wall_time, "whole_s": time.perf_counter() - start,
+                "steps": result.steps, "engine": result.parameters["engine"],
                 "derivative_evaluations": result.derivative_evaluations}
 
-    samples = {"ours": [], "plain": []}
-    ours(), plain_drake_arm.run()   # warm-up
+    def plain():
+        start = time.perf_counter()
+        return dict(plain_drake_arm.run(), whole_s=time.perf_counter() - start)
+
+    runs = {"ours": lambda: ours("auto"), "compiled": lambda: ours("compiled"), "plain": plain}
+    samples = {name: [] for name in runs}
+    for run in runs.values():   # warm-up
+        run()
     for _ in range(repeats):
-        samples["ours"].append(ours())
-        samples["plain"].append(plain_drake_arm.run())
+        for name, run in runs.items():
+            samples[name].append(run())
     out = {}
-    for name, runs in samples.items():
-        out[name] = {"wall_s": statistics.median(r["wall_s"] for r in runs),
-                     "steps": runs[-1]["steps"],
-                     "derivative_evaluations": runs[-1]["derivative_evaluations"]}
+    for name, results in samples.items():
+        out[name] = {"wall_s": statistics.median(r["wall_s"] for r in results),
+                     "whole_s": statistics.median(r["whole_s"] for r in results),
+                     "steps": results[-1]["steps"], "engine": results[-1].get("engine"),
+                     "derivative_evaluations": results[-1]["derivative_evaluations"]}
     out["ratio"] = out["ours"]["wall_s"] / out["plain"]["wall_s"]
+    out["ratio_compiled"] = out["compiled"]["wall_s"] / out["plain"]["wall_s"]
+    out["ratio_whole"] = out["ours"]["whole_s"] / out["plain"]["whole_s"]
     return out
 
 
@@ -370,14 +384,22 @@ def markdown(data: dict) -> str:
     if k is None:
         return "\n".join(lines)
     lines += ["## KR 16, LQR on every actuator: validate's arm simulation vs plain Drake", "",
-              "| | simulation (AdvanceTo) | steps | derivative evaluations |", "|---|---|---|---|",
-              f"| `validate --robot kr16 --controller lqr` (redesigned arm) | "
-              f"{_ms(k['ours']['wall_s'])} | {k['ours']['steps']} | "
-              f"{k['ours']['derivative_evaluations']} |",
-              f"| plain Drake script (benchmarks/plain_drake_arm.py) | "
-              f"{_ms(k['plain']['wall_s'])} | {k['plain']['steps']} | "
-              f"{k['plain']['derivative_evaluations']} |", "",
-              f"ratio {k['ratio']:.2f}×.", ""]
+              "*simulation*: the integration alone (AdvanceTo, or the native engine's); "
+              "*whole run*: loading the URDF, the design, the loop, the engine's build "
+              "(flattening, the plant's symbolic equations and the C for the native engine; "
+              "the C compiled once per machine) and the simulation.", "",
+              "| | simulation | whole run | steps | derivative evaluations |",
+              "|---|---|---|---|---|"]
+    labels = {"ours": f"`validate --robot kr16 --controller lqr`, engine auto "
+                      f"({k['ours']['engine']})",
+              "compiled": "the same, engine compiled (the MultibodyPlant in Drake's Simulator)",
+              "plain": "plain Drake script (benchmarks/plain_drake_arm.py)"}
+    for name, label in labels.items():
+        r = k[name]
+        lines.append(f"| {label} | {_ms(r['wall_s'])} | {_ms(r['whole_s'])} | {r['steps']} | "
+                     f"{r['derivative_evaluations']} |")
+    lines += ["", f"simulation ratio to plain Drake: {k['ratio']:.2f}× (auto), "
+              f"{k['ratio_compiled']:.2f}× (compiled); whole run: {k['ratio_whole']:.2f}×.", ""]
     return "\n".join(lines)
 
 

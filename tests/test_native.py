@@ -347,3 +347,30 @@ def test_native_simulator_refuses_silent_minimum_step_violations():
         use_error_control=True))
     with pytest.raises(InputError, match="always stops below the minimum step"):
         simulator.get_integrator().set_throw_on_minimum_step_size_violation(False)
+
+
+def test_a_structure_is_translated_once_and_each_loop_keeps_its_numbers(monkeypatch):
+    from decoupled.compiled import c_code
+    from decoupled.controllers import spec_of
+
+    def loop(inertia):
+        a = arm("2r")
+        return JointLoop(spec_of(a.lqr).build(a.lqr, a.design_inertia),
+                         plant_inertia=inertia, profile=BangBangProfile(),
+                         friction=a.friction)
+
+    translations = []
+    real = c_code._translated
+    monkeypatch.setattr(c_code, "_translated",
+                        lambda *args: translations.append(1) or real(*args))
+    monkeypatch.setattr(c_code, "_SOURCES", {})
+    first, second = NativeLoop(loop(0.6)), NativeLoop(loop(0.7))
+    assert len(translations) == 1
+    assert second.library is first.library
+    assert not np.array_equal(first.parameters, second.parameters)
+    # What a fresh translation of the second loop gives:
+    monkeypatch.setattr(c_code, "_SOURCES", {})
+    fresh = NativeLoop(loop(0.7))
+    assert len(translations) == 2
+    assert np.array_equal(fresh.parameters, second.parameters)
+    assert fresh.library is second.library

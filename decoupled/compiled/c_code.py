@@ -26,8 +26,9 @@ _FUNCTIONS = {name: name for name in ("pow", "exp", "log", "sqrt", "sin", "cos",
                                        "tanh", "ceil", "floor")}
 _FUNCTIONS.update({"abs": "fabs", "max": "drake_max", "min": "drake_min"})
 _PARENTHESIS = re.compile(r"[()]")
+_TOKEN = re.compile(r"@(\d+)")
 _TRAILING_NAME = re.compile(r"(?<![A-Za-z0-9_.\]])[A-Za-z_][A-Za-z0-9_]*\Z")
-_NUMBER = re.compile(r"(?<![A-Za-z0-9_.\[])(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)"
+_NUMBER = re.compile(r"(?<![A-Za-z0-9_.\[])((?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|nan))"
                      r"(?![A-Za-z0-9_.])")
 _PRELUDE = """#include <math.h>
 /* std::max and std::min, which Drake's max and min are: unlike fmax and fmin
@@ -42,25 +43,26 @@ class _Translation:
 
     Each parenthesised term (``(...)``, or a call ``f(...)``), innermost
     first, becomes a temporary (:attr:`temporaries`: name → C, in the order
-    they depend on each other), each distinct one once; numbers become
-    parameters ``p[k]`` (:attr:`constants`), so the code depends on the
-    loop's structure only and one library serves every parameter value.
+    they depend on each other), each distinct one once; numbers (written as
+    tokens ``@j``, the j-th distinct number of the text) become parameters
+    ``p[k]`` (:attr:`constants`: the token of each), so the code depends on
+    the loop's structure only and one library serves every parameter value.
     """
 
     def __init__(self):
-        self.constants: list[float] = []
+        self.constants: list[int] = []
         self.temporaries: dict[str, str] = {}
         self._memo: dict[tuple, str] = {}
 
     def _constant(self, match) -> str:
-        self.constants.append(float(match.group(0)))
+        self.constants.append(int(match.group(1)))
         return f"p[{len(self.constants) - 1}]"
 
     def _c(self, text: str) -> str:
         if text.startswith("if "):
             text = text[3:].replace(" then ", " ? ").replace(" else ", " : ")
         text = text.replace(" and ", " && ").replace(" or ", " || ")
-        return _NUMBER.sub(self._constant, text)
+        return _TOKEN.sub(self._constant, text)
 
     def _temporary(self, name: str | None, inside: str) -> str:
         key = (name, inside)
@@ -142,28 +144,32 @@ def _function(name: str, temporaries: dict[str, str], outputs: dict[str, list[st
 
 
 _IDENTIFIER = re.compile(r"(?<![A-Za-z0-9_.])[A-Za-z_][A-Za-z0-9_]*(?![A-Za-z0-9_(])")
+_SEPARATOR = "\x00"
+_CACHE_SIZE = 64
 
 
-def _printed(expressions, names: dict[str, str], allowed: Variables) -> list[str]:
-    """Each expression printed, its variables' names replaced by ``names``.
+def _expression(e) -> Expression:
+    return e if isinstance(e, Expression) else Expression(
+        e if isinstance(e, Variable) else float(e))
 
-    The expressions are printed as they are (not after substituting other
-    variables, which would re-sort sums and products by the new variables'
-    ids and so change the order of additions)."""
-    out = []
 
-    def variable(match):
-        return names.get(match.group(0), match.group(0))
-
+def _check_variables(expressions, allowed: Variables) -> None:
     for e in expressions:
-        e = e if isinstance(e, Expression) else Expression(
-            e if isinstance(e, Variable) else float(e))
         unknown = [v.get_name() for v in e.GetVariables() if not allowed.include(v)]
         if unknown:
             raise InputError(f"the native engine cannot compile the loop's equations: they "
                              f"use {', '.join(sorted(unknown))}, neither the time nor a state")
-        out.append(_IDENTIFIER.sub(variable, e.to_string()))
-    return out
+
+
+def _skeleton(texts) -> tuple[str, np.ndarray]:
+    """(the printed expressions joined, each number replaced by a token
+    ``@j``, the j-th distinct number; the numbers' values by token): the
+    text without its numbers, which a loop of the same structure with other
+    parameter values prints too."""
+    parts = _NUMBER.split(_SEPARATOR.join(texts))
+    tokens: dict[str, int] = {}
+    parts[1::2] = [f"@{tokens.setdefault(n, len(tokens))}" for n in parts[1::2]]
+    return "".join(parts), np.array([float(n) for n in tokens], dtype=float)
 
 
 def c_source(flat, signals, reported=()) -> tuple[str, np.ndarray]:
@@ -193,36 +199,66 @@ def equations_source(time: Variable, state, dynamics, signals, reported=(), *,
             re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v.get_name()) for v in variables):
         raise InputError("the native engine needs the time and the states named apart by "
                          "plain identifiers: " + ", ".join(v.get_name() for v in variables))
-    allowed = Variables(variables)
+    start, entries = mass_matrix if mass_matrix is not None else (None, ())
+    groups = [[_expression(e) for e in group] for group in (dynamics, entries, signals, reported)]
+    expressions = [e for group in groups for e in group]
+    _check_variables(expressions, Variables(variables))
+    skeleton, values = _skeleton(e.to_string() for e in expressions)
+    # Translated once per structure: the C and which number each parameter is.
+    key = (tuple(names), tuple(len(g) for g in groups), start, skeleton)
+    cached = _SOURCES.pop(key, None)
+    if cached is None:
+        cached = _translated(skeleton.split(_SEPARATOR), [len(g) for g in groups], names,
+                             start)
+    _SOURCES[key] = cached   # most recent last
+    while len(_SOURCES) > _CACHE_SIZE:
+        del _SOURCES[next(iter(_SOURCES))]
+    source, tokens = cached
+    return source, values[np.asarray(tokens, dtype=int)]
+
+
+_SOURCES: dict[tuple, tuple[str, list[int]]] = {}
+
+
+def _translated(texts, sizes, names: dict[str, str], start) -> tuple[str, list[int]]:
+    """(C source, the number token of each parameter) of the printed
+    expressions ``texts`` (numbers as tokens): ``sizes`` of the dynamics,
+    the mass matrix entries, the signals and the reported outputs."""
+    def variable(match):
+        return names.get(match.group(0), match.group(0))
+
+    texts = [_IDENTIFIER.sub(variable, text) for text in texts]
+    ends = np.cumsum(sizes)
+    dynamics_texts, entry_texts, signal_texts, reported_texts = (
+        texts[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
     translate = _Translation()
-    dynamics = [translate(text) for text in _printed(dynamics, names, allowed)]
+    dynamics = [translate(text) for text in dynamics_texts]
     targets = {"xdot": dynamics}
     solve = ""
-    if mass_matrix is not None:
-        start, entries = mass_matrix
-        n = math.isqrt(len(entries))
-        if n * n != len(entries) or not 0 <= start <= len(dynamics) - n:
+    if start is not None:
+        n = math.isqrt(len(entry_texts))
+        if n * n != len(entry_texts) or not 0 <= start <= len(dynamics) - n:
             raise InputError("the mass matrix must be square and its right-hand side within "
                              "the dynamics")
-        targets["m"] = [translate(text) for text in _printed(entries, names, allowed)]
+        targets["m"] = [translate(text) for text in entry_texts]
         solve = f"#define NM {n}\n#define SOLVE_AT {start}\n{_SOLVE}"
     of_dynamics = dict(translate.temporaries)
-    logged = [translate(text) for text in _printed(signals, names, allowed)]
-    suffix = "_parts" if mass_matrix is not None else ""
+    logged = [translate(text) for text in signal_texts]
+    suffix = "_parts" if start is not None else ""
     derivatives = _function("derivatives" + suffix, of_dynamics, targets)
     both = _function("derivatives_and_signals" + suffix, translate.temporaries,
                      {**targets, "y": logged})
-    if mass_matrix is not None:
+    if start is not None:
         derivatives += _SOLVED_DERIVATIVES
         both += _SOLVED_BOTH
     report = _Translation()
     report.constants = translate.constants   # one parameter vector
-    values = [report(text) for text in _printed(reported, names, allowed)]
+    values = [report(text) for text in reported_texts]
     outputs = _function("reported_outputs", report.temporaries, {"y": values})
     source = (f"/* generated by decoupled.compiled.native */\n{_PRELUDE}"
-              f"#define NX {len(state)}\n#define NS {len(signals)}\n{solve}"
+              f"#define NX {len(names) - 1}\n#define NS {len(signal_texts)}\n{solve}"
               f"{derivatives}{both}{outputs}")
-    return source, np.array(translate.constants, dtype=float)
+    return source, translate.constants
 
 
 # M y = b in place (b at xdot + SOLVE_AT) by Cholesky, M = L Lᵀ: a matrix that
