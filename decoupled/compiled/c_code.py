@@ -12,7 +12,8 @@ Drake's ``Evaluate`` at random states). Used by :mod:`decoupled.compiled.native`
 from __future__ import annotations
 
 import collections
-import math
+import functools
+import pathlib
 import re
 
 import numpy as np
@@ -185,13 +186,14 @@ def c_source(flat, signals, reported=()) -> tuple[str, np.ndarray]:
 
 
 def equations_source(time: Variable, state, dynamics, signals, reported=(), *,
-                     mass_matrix=None) -> tuple[str, np.ndarray]:
+                     plant=None) -> tuple[str, np.ndarray]:
     """:func:`c_source` for ẋ = ``dynamics`` (expressions of ``time`` and
-    ``state``), where with ``mass_matrix`` = (start, entries) the n entries
-    of ``dynamics`` from ``start`` are a right-hand side b and ẋ there is
-    M⁻¹ b, M the n × n symmetric positive definite matrix of ``entries``
-    (row by row), solved by a Cholesky factorization at every evaluation (a
-    MultibodyPlant's forward dynamics, M v̇ = b)."""
+    ``state``). With ``plant`` = (bodies, velocities) the state starts with a
+    rigid-body tree's [q; v] and its entries of ``dynamics`` from
+    ``velocities`` on are the generalized forces b applied to it: ẋ there is
+    v̇ = M⁻¹ (b − c), computed by ``native_plant.c`` from the plant's
+    parameters, which follow the returned ones in the loop's parameter
+    vector (``plant_dynamics(p + K, ...)``, K the number returned)."""
     variables = [time, *state]
     names = {time.get_name(): "t"}
     names.update({v.get_name(): f"x[{i}]" for i, v in enumerate(state)})
@@ -199,17 +201,17 @@ def equations_source(time: Variable, state, dynamics, signals, reported=(), *,
             re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v.get_name()) for v in variables):
         raise InputError("the native engine needs the time and the states named apart by "
                          "plain identifiers: " + ", ".join(v.get_name() for v in variables))
-    start, entries = mass_matrix if mass_matrix is not None else (None, ())
-    groups = [[_expression(e) for e in group] for group in (dynamics, entries, signals, reported)]
+    groups = [[_expression(e) for e in group] for group in (dynamics, signals, reported)]
     expressions = [e for group in groups for e in group]
     _check_variables(expressions, Variables(variables))
     skeleton, values = _skeleton(e.to_string() for e in expressions)
+    plant = None if plant is None else tuple(int(n) for n in plant)
     # Translated once per structure: the C and which number each parameter is.
-    key = (tuple(names), tuple(len(g) for g in groups), start, skeleton)
+    key = (tuple(names), tuple(len(g) for g in groups), plant, skeleton)
     cached = _SOURCES.pop(key, None)
     if cached is None:
         cached = _translated(skeleton.split(_SEPARATOR), [len(g) for g in groups], names,
-                             start)
+                             plant)
     _SOURCES[key] = cached   # most recent last
     while len(_SOURCES) > _CACHE_SIZE:
         del _SOURCES[next(iter(_SOURCES))]
@@ -220,48 +222,52 @@ def equations_source(time: Variable, state, dynamics, signals, reported=(), *,
 _SOURCES: dict[tuple, tuple[str, list[int]]] = {}
 
 
-def _translated(texts, sizes, names: dict[str, str], start) -> tuple[str, list[int]]:
+def _translated(texts, sizes, names: dict[str, str], plant) -> tuple[str, list[int]]:
     """(C source, the number token of each parameter) of the printed
     expressions ``texts`` (numbers as tokens): ``sizes`` of the dynamics,
-    the mass matrix entries, the signals and the reported outputs."""
+    the signals and the reported outputs."""
     def variable(match):
         return names.get(match.group(0), match.group(0))
 
     texts = [_IDENTIFIER.sub(variable, text) for text in texts]
     ends = np.cumsum(sizes)
-    dynamics_texts, entry_texts, signal_texts, reported_texts = (
+    dynamics_texts, signal_texts, reported_texts = (
         texts[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
+    if plant is not None:
+        bodies, velocities = plant
+        if not (velocities > 0 and 2 * velocities <= len(dynamics_texts)):
+            raise InputError(f"a plant of {velocities} velocities does not fit a loop of "
+                             f"{len(dynamics_texts)} states")
     translate = _Translation()
     dynamics = [translate(text) for text in dynamics_texts]
-    targets = {"xdot": dynamics}
-    solve = ""
-    if start is not None:
-        n = math.isqrt(len(entry_texts))
-        if n * n != len(entry_texts) or not 0 <= start <= len(dynamics) - n:
-            raise InputError("the mass matrix must be square and its right-hand side within "
-                             "the dynamics")
-        targets["m"] = [translate(text) for text in entry_texts]
-        solve = f"#define NM {n}\n#define SOLVE_AT {start}\n{_SOLVE}"
     of_dynamics = dict(translate.temporaries)
     logged = [translate(text) for text in signal_texts]
-    suffix = "_parts" if start is not None else ""
-    derivatives = _function("derivatives" + suffix, of_dynamics, targets)
+    suffix = "_parts" if plant is not None else ""
+    derivatives = _function("derivatives" + suffix, of_dynamics, {"xdot": dynamics})
     both = _function("derivatives_and_signals" + suffix, translate.temporaries,
-                     {**targets, "y": logged})
-    if start is not None:
-        derivatives += _SOLVED_DERIVATIVES
-        both += _SOLVED_BOTH
+                     {"xdot": dynamics, "y": logged})
     report = _Translation()
     report.constants = translate.constants   # one parameter vector
     values = [report(text) for text in reported_texts]
     outputs = _function("reported_outputs", report.temporaries, {"y": values})
+    head = ""
+    if plant is not None:   # the plant's parameters after every other
+        head = (f"#define NB {bodies}\n#define NV {velocities}\n#define NM NV\n{_SOLVE}"
+                f"{_plant_text()}#define PLANT_P (p + {len(translate.constants)})\n")
+        derivatives += _PLANT_DERIVATIVES
+        both += _PLANT_BOTH
     source = (f"/* generated by decoupled.compiled.native */\n{_PRELUDE}"
-              f"#define NX {len(names) - 1}\n#define NS {len(signal_texts)}\n{solve}"
+              f"#define NX {len(names) - 1}\n#define NS {len(signal_texts)}\n{head}"
               f"{derivatives}{both}{outputs}")
     return source, translate.constants
 
 
-# M y = b in place (b at xdot + SOLVE_AT) by Cholesky, M = L Lᵀ: a matrix that
+@functools.cache
+def _plant_text() -> str:
+    return (pathlib.Path(__file__).with_name("native_plant.c")).read_text()
+
+
+# M y = b in place by Cholesky, M = L Lᵀ: a matrix that
 # is not positive definite gives NaN, which the integrator rejects.
 _SOLVE = """static void solve_spd(double* restrict m, double* restrict b) {
   for (int j = 0; j < NM; ++j) {
@@ -288,19 +294,17 @@ _SOLVE = """static void solve_spd(double* restrict m, double* restrict b) {
 }
 """
 
-_SOLVED_DERIVATIVES = """static void derivatives(const double* restrict p, double t,
+_PLANT_DERIVATIVES = """static void derivatives(const double* restrict p, double t,
                         const double* restrict x, double* restrict xdot) {
-  double m[NM * NM];
-  derivatives_parts(p, t, x, xdot, m);
-  solve_spd(m, xdot + SOLVE_AT);
+  derivatives_parts(p, t, x, xdot);
+  plant_dynamics(PLANT_P, x, x + NV, xdot + NV);
 }
 """
 
-_SOLVED_BOTH = """static void derivatives_and_signals(const double* restrict p, double t,
+_PLANT_BOTH = """static void derivatives_and_signals(const double* restrict p, double t,
                                     const double* restrict x, double* restrict xdot,
                                     double* restrict y) {
-  double m[NM * NM];
-  derivatives_and_signals_parts(p, t, x, xdot, m, y);
-  solve_spd(m, xdot + SOLVE_AT);
+  derivatives_and_signals_parts(p, t, x, xdot, y);
+  plant_dynamics(PLANT_P, x, x + NV, xdot + NV);
 }
 """

@@ -3,32 +3,35 @@
 :class:`~decoupled.compiled.arm_loop.CompiledArmLoop` keeps the arm's
 ``MultibodyPlant`` and runs everything else as one ``SymbolicVectorSystem``
 in Drake's ``Simulator``. :class:`NativeArmLoop` compiles the plant as well:
-its equations of motion are taken from the plant itself on symbolic scalars
-(``MultibodyPlant.ToSymbolic()``: the mass matrix ``CalcMassMatrix``, the
-bias ``CalcBiasTerm``, gravity ``CalcGravityGeneralizedForces``, the joints'
-damping, the actuation matrix and effort limits),
+its kinematic tree, read from the plant (each body's joint — weld, revolute
+or prismatic — its axis and frames, the body's spatial inertia, gravity,
+the actuators' reflected rotor inertia; joint damping and the actuation
+matrix with its effort limits as expressions), drives ``native_plant.c``,
+the recursive Newton–Euler and composite-rigid-body algorithms in C:
 
-    q̇ = v,   M(q) v̇ = B clamp(u) + τg(q) − C(q, v) v − D v,
+    q̇ = v,   M(q) v̇ = B clamp(u) − D v − (C(q, v) v − τg(q)),
 
-written as C beside the controllers', references' and metrics' equations
-(the same :class:`~decoupled.compiled.flatten.FlatDiagram`), M v̇ = b solved
-by a Cholesky factorization at every evaluation, and integrated by the native
-engine's integrator (:mod:`decoupled.compiled.native`) with Drake's step-size
-control.
+beside the controllers', references' and metrics' equations (the same
+:class:`~decoupled.compiled.flatten.FlatDiagram`), integrated by the native
+engine's integrator (:mod:`decoupled.compiled.native`) with Drake's
+step-size control. The code depends on the number of bodies and degrees of
+freedom only (the tree is data), so its cost grows with the arm's size as
+Drake's own algorithms do.
 
-The plant's own ``CalcTimeDerivatives`` stays the judge: at build time the
-compiled forward dynamics are compared with it at random states
+The plant's own ``CalcTimeDerivatives`` stays the judge: when a loop is
+built, its compiled v̇ is compared with the plant's at random states
 (:meth:`NativeArmLoop.check_plant`), so a plant with anything these
-equations leave out (a joint type other than revolute or prismatic, a force
-element, a discrete plant) is refused by name instead of simulated wrongly.
-The numbers are not the compiled engine's bit for bit (the plant's
-articulated-body algorithm rounds differently from a Cholesky solve), but
-agree with them to the integration accuracy and far below (tests).
+equations leave out (a force element, a joint type other than weld, revolute
+or prismatic, a discrete plant) is refused by name instead of simulated
+wrongly. The numbers are not the compiled engine's bit for bit (the plant's
+articulated-body algorithm rounds differently) but agree with them to
+rounding, far below the integration error (tests).
 """
 
 from __future__ import annotations
 
 import ctypes
+from collections import deque
 
 import numpy as np
 from pydrake.symbolic import Expression
@@ -46,7 +49,10 @@ PLANT_CHECK_TOLERANCE = 1e-9
 """Largest difference, relative to 1 + |v̇|, between the compiled forward
 dynamics and the plant's ``CalcTimeDerivatives`` at the check's states."""
 
-_JOINT_TYPES = ("revolute", "prismatic", "weld")
+BODY_SIZE = 54
+"""Numbers per body in the plant's parameters (see native_plant.c)."""
+
+_JOINT_TYPES = {"weld": 0, "revolute": 1, "prismatic": 2}
 
 
 class NativeArmUnsupported(InputError):
@@ -54,63 +60,101 @@ class NativeArmUnsupported(InputError):
     compiled engine)."""
 
 
-def _plant_support(plant) -> None:
+def _pose(transform) -> tuple[np.ndarray, np.ndarray]:
+    return transform.rotation().matrix(), transform.translation()
+
+
+def plant_parameters(plant) -> tuple[np.ndarray, int]:
+    """(the parameters of ``plant``'s rigid-body tree for native_plant.c, the
+    number of bodies in it).
+
+    Raises:
+        NativeArmUnsupported: for a discrete plant, positions that are not
+            the velocities (q̇ ≠ v), or a joint that is not a weld, revolute
+            or prismatic joint.
+    """
     if plant.time_step() > 0:
         raise NativeArmUnsupported("the native engine runs continuous-time plants; this "
                                    "MultibodyPlant is discrete (time_step > 0)")
+    if plant.num_positions() != plant.num_velocities():
+        raise NativeArmUnsupported("the native engine needs q̇ = v; this plant has "
+                                   f"{plant.num_positions()} positions and "
+                                   f"{plant.num_velocities()} velocities")
+    children = {}
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
         if joint.type_name() not in _JOINT_TYPES:
             raise NativeArmUnsupported(
-                f"the native engine models revolute and prismatic joints; joint "
+                f"the native engine models weld, revolute and prismatic joints; joint "
                 f"'{joint.name()}' is {joint.type_name()}")
+        children.setdefault(int(joint.parent_body().index()), []).append(joint)
+    world = int(plant.world_body().index())
+    order, frames, queue = [], {world: -1}, deque([world])
+    while queue:   # bodies in topological order, parents first
+        for joint in children.get(queue.popleft(), []):
+            frames[int(joint.child_body().index())] = len(order)
+            order.append(joint)
+            queue.append(int(joint.child_body().index()))
+    context = plant.CreateDefaultContext()
+    rows = []
+    for joint in order:
+        parent = int(joint.parent_body().index())
+        # F in the parent's M frame (the world's: its body frame).
+        X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
+        if parent != world:
+            X_PF = order[frames[parent]].frame_on_child().GetFixedPoseInBodyFrame() \
+                .inverse() @ X_PF
+        kind = _JOINT_TYPES[joint.type_name()]
+        axis = np.zeros(3)
+        if kind == 0:
+            X_PF = X_PF @ joint.X_FM()
+        else:
+            axis = joint.revolute_axis() if kind == 1 else joint.translation_axis()
+        R, r = _pose(X_PF)
+        body = joint.child_body()
+        X_BM = joint.frame_on_child().GetFixedPoseInBodyFrame()
+        inertia = body.CalcSpatialInertiaInBodyFrame(context).Shift(X_BM.translation()) \
+            .ReExpress(X_BM.rotation().inverse())
+        rows.append(np.concatenate([
+            [frames[parent], kind, joint.velocity_start() if kind else 0], axis,
+            R.reshape(-1), r, inertia.CopyToFullMatrix6().reshape(-1)]))
+    reflected = np.zeros(plant.num_velocities())
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        reflected[actuator.joint().velocity_start()] += \
+            actuator.default_rotor_inertia() * actuator.default_gear_ratio() ** 2
+    gravity = plant.gravity_field().gravity_vector()
+    return np.concatenate([*rows, gravity, reflected]), len(order)
 
 
-def plant_equations(plant, state) -> tuple[list, list, callable]:
-    """(q̇, the mass matrix M row by row, b(u)) of ``plant``'s continuous
-    dynamics as expressions of ``state`` (Variables for [q; v]) and of the
-    actuation u (a list of expressions given to b): M v̇ = b(u).
-
-    Raises:
-        NativeArmUnsupported: for a discrete plant or a joint that is neither
-            revolute, prismatic nor welded.
-    """
-    _plant_support(plant)
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    symbolic = plant.ToSymbolic()
-    context = symbolic.CreateDefaultContext()
-    q = np.array([Expression(x) for x in state[:nq]])
-    v = np.array([Expression(x) for x in state[nq:]])
-    symbolic.SetPositions(context, q)
-    symbolic.SetVelocities(context, v)
-    mass = symbolic.CalcMassMatrix(context)
-    bias = symbolic.CalcBiasTerm(context)
-    gravity = symbolic.CalcGravityGeneralizedForces(context)
+def applied_forces(plant, state, u) -> list:
+    """The generalized forces applied to ``plant`` as expressions of its
+    state [q; v] (Variables ``state``) and the actuation ``u``: B clamp(u),
+    clamped at the actuators' effort limits as Drake does, less each joint's
+    damping D v."""
+    nv = plant.num_velocities()
+    v = [Expression(x) for x in state[plant.num_positions():]]
+    context = plant.CreateDefaultContext()
     damping = np.zeros(nv)
-    float_context = plant.CreateDefaultContext()
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
         if joint.num_velocities():
-            damping[joint.velocity_start():joint.velocity_start() + joint.num_velocities()] = \
-                joint.GetDampingVector(float_context)
-    actuation = plant.MakeActuationMatrix()
+            start = joint.velocity_start()
+            damping[start:start + joint.num_velocities()] = joint.GetDampingVector(context)
     limits = [plant.get_joint_actuator(i).effort_limit()
               for i in plant.GetJointActuatorIndices()]
-
-    def right_hand_side(u) -> list:
-        clamped = [symbolic_min(symbolic_max(ui, -e), e) if np.isfinite(e) else ui
-                   for ui, e in zip(u, limits, strict=True)]
-        b = []
-        for i in range(nv):
-            total = gravity[i] - bias[i]
-            for j in np.flatnonzero(actuation[i]):
-                total = total + actuation[i, j] * clamped[j]
-            if damping[i]:
-                total = total - damping[i] * v[i]
-            b.append(total)
-        return b
-
-    return list(v), [mass[i, j] for i in range(nv) for j in range(nv)], right_hand_side
+    clamped = [symbolic_min(symbolic_max(ui, -e), e) if np.isfinite(e) else ui
+               for ui, e in zip(u, limits, strict=True)]
+    actuation = plant.MakeActuationMatrix()
+    b = []
+    for i in range(nv):
+        total = Expression(0.0)
+        for j in np.flatnonzero(actuation[i]):
+            total = total + actuation[i, j] * clamped[j]
+        if damping[i]:
+            total = total - damping[i] * v[i]
+        b.append(total)
+    return b
 
 
 class NativeArmLoop:
@@ -140,10 +184,11 @@ class NativeArmLoop:
             raise NativeArmUnsupported("the native engine puts step boundaries at one period; "
                                        "this loop's references switch at "
                                        + ", ".join(f"{p:g}" for p in periods) + " s")
+        tree, bodies = plant_parameters(plant)
         flat, plant_state = arm_equations(loop, plant)
-        qdot, mass, right_hand_side = plant_equations(plant, plant_state)
         u = list(flat.output("actuation"))
         nx_plant = len(plant_state)
+        qdot = [Expression(x) for x in plant_state[plant.num_positions():]]
         control = list(flat.output("control"))
         signals = [*control, *u, *[Expression(x) for x in plant_state]]
         reported = [flat.output(name) for name in self.REPORTED]
@@ -151,10 +196,12 @@ class NativeArmLoop:
         for name, expressions in zip(self.REPORTED, reported, strict=True):
             self._slices[name] = slice(start, start + len(expressions))
             start += len(expressions)
-        dynamics = [*qdot, *right_hand_side(u), *[bounded(d) for d in flat.dynamics]]
-        source, self.parameters = equations_source(
+        dynamics = [*qdot, *applied_forces(plant, plant_state, u),
+                    *[bounded(d) for d in flat.dynamics]]
+        source, constants = equations_source(
             flat.time, [*plant_state, *flat.state], dynamics, signals,
-            np.concatenate(reported), mass_matrix=(len(qdot), mass))
+            np.concatenate(reported), plant=(bodies, len(qdot)))
+        self.parameters = np.concatenate([constants, tree])
         self.library = library(source)
         self.parameters.setflags(write=False)
         self.parameters_pointer = self.parameters.ctypes.data_as(
@@ -216,8 +263,8 @@ class NativeArmLoop:
             actuation.FixValue(context, y[self._rows["actuation"]])
             plant.CalcTimeDerivatives(context, derivatives)
             expected = derivatives.CopyToVector()
-            worst = max(worst, float(np.max(np.abs(xdot[:n] - expected) /
-                                            (1 + np.abs(expected)))))
+            difference = np.max(np.abs(xdot[:n] - expected) / (1 + np.abs(expected)))
+            worst = max(worst, float(difference)) if np.isfinite(difference) else np.inf
         if not worst <= PLANT_CHECK_TOLERANCE:
             raise NativeArmUnsupported(
                 f"the native engine's equations of '{self.loop.model.name}' differ from the "
@@ -252,4 +299,5 @@ class NativeArmLoop:
                          for row in data[self._rows["control"]]])
 
 
-__all__ = ["PLANT_CHECK_TOLERANCE", "NativeArmLoop", "NativeArmUnsupported", "plant_equations"]
+__all__ = ["PLANT_CHECK_TOLERANCE", "NativeArmLoop", "NativeArmUnsupported", "applied_forces",
+           "plant_parameters"]
