@@ -136,8 +136,9 @@ def test_installed_wheel_runs_the_native_engine(installed_wheel, tmp_path):
 
     if not compiler_available():
         pytest.skip("no C compiler (cc or $CC) for the native engine")
-    assert "decoupled/compiled/native_integrator.c" in __import__("zipfile").ZipFile(
-        installed_wheel[3]).namelist()
+    names = __import__("zipfile").ZipFile(installed_wheel[3]).namelist()
+    assert "decoupled/compiled/native_integrator.c" in names
+    assert "decoupled/compiled/native_plant.c" in names
     venv, _, elsewhere, _ = installed_wheel
     environment = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
     environment["DECOUPLED_CACHE"] = str(tmp_path)
@@ -147,6 +148,11 @@ def test_installed_wheel_runs_the_native_engine(installed_wheel, tmp_path):
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["parameters"]["engine"] == "native"
     assert list((tmp_path / "native").glob("loop_*.so"))
+    done = subprocess.run([str(venv / "bin" / "decoupled"), "validate", "--robot", "2r",
+                           "--engine", "native", "--no-computed-torque", "--json"],
+                          cwd=elsewhere, capture_output=True, text=True, env=environment)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["redesigned"]["run"]["parameters"]["engine"] == "native"
 
 
 def test_installed_copy_does_not_regenerate_into_site_packages(installed_wheel):

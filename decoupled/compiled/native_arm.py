@@ -49,7 +49,7 @@ PLANT_CHECK_TOLERANCE = 1e-9
 """Largest difference, relative to 1 + |v̇|, between the compiled forward
 dynamics and the plant's ``CalcTimeDerivatives`` at the check's states."""
 
-BODY_SIZE = 54
+BODY_SIZE = 37
 """Numbers per body in the plant's parameters (see native_plant.c)."""
 
 _JOINT_TYPES = {"weld": 0, "revolute": 1, "prismatic": 2}
@@ -115,9 +115,11 @@ def plant_parameters(plant) -> tuple[np.ndarray, int]:
         X_BM = joint.frame_on_child().GetFixedPoseInBodyFrame()
         inertia = body.CalcSpatialInertiaInBodyFrame(context).Shift(X_BM.translation()) \
             .ReExpress(X_BM.rotation().inverse())
+        full = inertia.CopyToFullMatrix6()   # [A B; Bᵀ m·1]
         rows.append(np.concatenate([
             [frames[parent], kind, joint.velocity_start() if kind else 0], axis,
-            R.reshape(-1), r, inertia.CopyToFullMatrix6().reshape(-1)]))
+            R.reshape(-1), r, full[:3, :3].reshape(-1), full[:3, 3:].reshape(-1),
+            [full[3, 3]]]))
     reflected = np.zeros(plant.num_velocities())
     for index in plant.GetJointActuatorIndices():
         actuator = plant.get_joint_actuator(index)

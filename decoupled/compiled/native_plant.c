@@ -24,7 +24,9 @@
  * loop is built.
  */
 
-enum { BODY_SIZE = 54 };
+enum { BODY_SIZE = 37 };
+
+typedef struct { double A[9], B[9], m; } inertia_t;
 
 /* R = R0 · Rot(a, angle) (a unit) */
 static void rotate_about(const double* R0, const double* a, double angle, double* R) {
@@ -38,49 +40,81 @@ static void rotate_about(const double* R0, const double* a, double angle, double
       R[3 * i + j] = R0[3 * i] * Q[j] + R0[3 * i + 1] * Q[3 + j] + R0[3 * i + 2] * Q[6 + j];
 }
 
-/* X (6×6, row-major): motion vectors from parent to child coordinates, for the
-   child frame at orientation R and origin r in the parent frame:
-   X = [E 0; −E [r]× E], E = Rᵀ. */
-static void plucker(const double* R, const double* r, double* X) {
-  double E[9], Er[9];
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) E[3 * i + j] = R[3 * j + i];
-  /* E [r]×, [r]× = [0 −r2 r1; r2 0 −r0; −r1 r0 0] */
-  for (int i = 0; i < 3; ++i) {
-    const double* e = E + 3 * i;
-    Er[3 * i + 0] = e[1] * r[2] - e[2] * r[1];
-    Er[3 * i + 1] = e[2] * r[0] - e[0] * r[2];
-    Er[3 * i + 2] = e[0] * r[1] - e[1] * r[0];
-  }
-  for (int i = 0; i < 36; ++i) X[i] = 0.0;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) {
-      X[6 * i + j] = E[3 * i + j];
-      X[6 * (i + 3) + j + 3] = E[3 * i + j];
-      X[6 * (i + 3) + j] = -Er[3 * i + j];
-    }
-}
-
-static void mat6_vec(const double* A, const double* x, double* y) {
-  for (int i = 0; i < 6; ++i) {
-    double s = 0.0;
-    for (int j = 0; j < 6; ++j) s += A[6 * i + j] * x[j];
-    y[i] = s;
-  }
-}
-
-static void mat6t_vec(const double* A, const double* x, double* y) {  /* y = Aᵀ x */
-  for (int i = 0; i < 6; ++i) {
-    double s = 0.0;
-    for (int j = 0; j < 6; ++j) s += A[6 * j + i] * x[j];
-    y[i] = s;
-  }
-}
-
 static void cross3(const double* a, const double* b, double* c) {
   c[0] = a[1] * b[2] - a[2] * b[1];
   c[1] = a[2] * b[0] - a[0] * b[2];
   c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static void mul3(const double* R, const double* x, double* y) {      /* y = R x */
+  for (int i = 0; i < 3; ++i) y[i] = R[3 * i] * x[0] + R[3 * i + 1] * x[1] + R[3 * i + 2] * x[2];
+}
+
+static void mul3t(const double* R, const double* x, double* y) {     /* y = Rᵀ x */
+  for (int i = 0; i < 3; ++i) y[i] = R[i] * x[0] + R[3 + i] * x[1] + R[6 + i] * x[2];
+}
+
+/* motion vector m from the parent's coordinates to the child's */
+static void motion_to_child(const double* R, const double* r, const double* m, double* out) {
+  double rw[3], d[3];
+  cross3(r, m, rw);
+  for (int k = 0; k < 3; ++k) d[k] = m[3 + k] - rw[k];
+  mul3t(R, m, out);
+  mul3t(R, d, out + 3);
+}
+
+/* force f from the child's coordinates to the parent's */
+static void force_to_parent(const double* R, const double* r, const double* f, double* out) {
+  double lin[3], rl[3];
+  mul3(R, f + 3, lin);
+  mul3(R, f, out);
+  cross3(r, lin, rl);
+  for (int k = 0; k < 3; ++k) {
+    out[k] += rl[k];
+    out[3 + k] = lin[k];
+  }
+}
+
+/* I x for a spatial inertia I = [A B; Bᵀ m·1] */
+static void inertia_times(const inertia_t* I, const double* x, double* out) {
+  for (int i = 0; i < 3; ++i) {
+    out[i] = I->A[3 * i] * x[0] + I->A[3 * i + 1] * x[1] + I->A[3 * i + 2] * x[2] +
+             I->B[3 * i] * x[3] + I->B[3 * i + 1] * x[4] + I->B[3 * i + 2] * x[5];
+    out[3 + i] = I->B[i] * x[0] + I->B[3 + i] * x[1] + I->B[6 + i] * x[2] + I->m * x[3 + i];
+  }
+}
+
+static void mat3_mul(const double* X, const double* Y, double* Z) {  /* Z = X Y */
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      Z[3 * i + j] = X[3 * i] * Y[j] + X[3 * i + 1] * Y[3 + j] + X[3 * i + 2] * Y[6 + j];
+}
+
+static void mat3_mul_t(const double* X, const double* Y, double* Z) {  /* Z = X Yᵀ */
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      Z[3 * i + j] = X[3 * i] * Y[3 * j] + X[3 * i + 1] * Y[3 * j + 1] +
+                     X[3 * i + 2] * Y[3 * j + 2];
+}
+
+/* sum += the child's inertia I expressed in the parent's frame */
+static void add_inertia_to_parent(const double* R, const double* r, const inertia_t* I,
+                                  inertia_t* sum) {
+  double T[9], A[9], B[9];
+  const double S[9] = {0, -r[2], r[1], r[2], 0, -r[0], -r[1], r[0], 0};   /* [r]× */
+  mat3_mul(R, I->A, T);
+  mat3_mul_t(T, R, A);
+  mat3_mul(R, I->B, T);
+  mat3_mul_t(T, R, B);
+  double BS[9], SBt[9], SS[9];
+  mat3_mul(B, S, BS);
+  mat3_mul_t(S, B, SBt);
+  mat3_mul(S, S, SS);
+  for (int k = 0; k < 9; ++k) {
+    sum->A[k] += A[k] - BS[k] + SBt[k] - I->m * SS[k];
+    sum->B[k] += B[k] + I->m * S[k];
+  }
+  sum->m += I->m;
 }
 
 /* v ×m m (motion cross product) and v ×f f (force cross product) */
@@ -103,8 +137,9 @@ static void cross_force(const double* v, const double* f, double* out) {
 /* b (NV, in: applied generalized forces) <- v̇. */
 static void plant_dynamics(const double* restrict pp, const double* restrict q,
                            const double* restrict v, double* restrict b) {
-  double X[NB][36], S[NB][6], vel[NB][6], acc[NB][6], f[NB][6];
-  double Ic[NB][36], H[NV * NV], c[NV];
+  double R[NB][9], r[NB][3], S[NB][6], vel[NB][6], acc[NB][6], f[NB][6];
+  inertia_t Ic[NB];
+  double H[NV * NV], c[NV];
   const double* gravity = pp + NB * BODY_SIZE;
   const double* reflected = gravity + 3;
   for (int i = 0; i < NB; ++i) {
@@ -113,28 +148,22 @@ static void plant_dynamics(const double* restrict pp, const double* restrict q,
     const double* axis = body + 3;
     const double* R0 = body + 6;
     const double* r0 = body + 15;
-    double R[9], r[3] = {r0[0], r0[1], r0[2]};
-    for (int k = 0; k < 9; ++k) R[k] = R0[k];
+    for (int k = 0; k < 9; ++k) R[i][k] = R0[k];
+    for (int k = 0; k < 3; ++k) r[i][k] = r0[k];
     for (int k = 0; k < 6; ++k) S[i][k] = 0.0;
     if (type == 1) {
-      rotate_about(R0, axis, q[dof], R);
+      rotate_about(R0, axis, q[dof], R[i]);
       for (int k = 0; k < 3; ++k) S[i][k] = axis[k];
     } else if (type == 2) {
-      for (int k = 0; k < 3; ++k)
-        r[k] += (R0[3 * k] * axis[0] + R0[3 * k + 1] * axis[1] + R0[3 * k + 2] * axis[2]) *
-                q[dof];
+      double step[3];
+      mul3(R0, axis, step);
+      for (int k = 0; k < 3; ++k) r[i][k] += step[k] * q[dof];
       for (int k = 0; k < 3; ++k) S[i][3 + k] = axis[k];
     }
-    plucker(R, r, X[i]);
-    double parent_vel[6] = {0, 0, 0, 0, 0, 0};
-    double parent_acc[6] = {0, 0, 0, -gravity[0], -gravity[1], -gravity[2]};
-    if (parent >= 0)
-      for (int k = 0; k < 6; ++k) {
-        parent_vel[k] = vel[parent][k];
-        parent_acc[k] = acc[parent][k];
-      }
-    mat6_vec(X[i], parent_vel, vel[i]);
-    mat6_vec(X[i], parent_acc, acc[i]);
+    const double zero[6] = {0, 0, 0, 0, 0, 0};
+    const double base[6] = {0, 0, 0, -gravity[0], -gravity[1], -gravity[2]};
+    motion_to_child(R[i], r[i], parent >= 0 ? vel[parent] : zero, vel[i]);
+    motion_to_child(R[i], r[i], parent >= 0 ? acc[parent] : base, acc[i]);
     if (type != 0) {
       double sq[6], vxs[6];
       for (int k = 0; k < 6; ++k) sq[k] = S[i][k] * v[dof];
@@ -142,13 +171,17 @@ static void plant_dynamics(const double* restrict pp, const double* restrict q,
       cross_motion(vel[i], sq, vxs);
       for (int k = 0; k < 6; ++k) acc[i][k] += vxs[k];
     }
-    const double* inertia = body + 18;
+    const double* in = body + 18;
+    for (int k = 0; k < 9; ++k) {
+      Ic[i].A[k] = in[k];
+      Ic[i].B[k] = in[9 + k];
+    }
+    Ic[i].m = in[18];
     double ia[6], iv[6], vxiv[6];
-    mat6_vec(inertia, acc[i], ia);
-    mat6_vec(inertia, vel[i], iv);
+    inertia_times(&Ic[i], acc[i], ia);
+    inertia_times(&Ic[i], vel[i], iv);
     cross_force(vel[i], iv, vxiv);
     for (int k = 0; k < 6; ++k) f[i][k] = ia[k] + vxiv[k];
-    for (int k = 0; k < 36; ++k) Ic[i][k] = inertia[k];
   }
   for (int i = NB - 1; i >= 0; --i) {
     const double* body = pp + i * BODY_SIZE;
@@ -159,22 +192,10 @@ static void plant_dynamics(const double* restrict pp, const double* restrict q,
       c[dof] = s;
     }
     if (parent >= 0) {
-      double fp[6], XtI[36];
-      mat6t_vec(X[i], f[i], fp);
+      double fp[6];
+      force_to_parent(R[i], r[i], f[i], fp);
       for (int k = 0; k < 6; ++k) f[parent][k] += fp[k];
-      /* Ic[parent] += Xᵀ Ic X */
-      for (int a = 0; a < 6; ++a)
-        for (int col = 0; col < 6; ++col) {
-          double s = 0.0;
-          for (int k = 0; k < 6; ++k) s += X[i][6 * k + a] * Ic[i][6 * k + col];
-          XtI[6 * a + col] = s;
-        }
-      for (int a = 0; a < 6; ++a)
-        for (int col = 0; col < 6; ++col) {
-          double s = 0.0;
-          for (int k = 0; k < 6; ++k) s += XtI[6 * a + k] * X[i][6 * k + col];
-          Ic[parent][6 * a + col] += s;
-        }
+      add_inertia_to_parent(R[i], r[i], &Ic[i], &Ic[parent]);
     }
   }
   for (int k = 0; k < NV * NV; ++k) H[k] = 0.0;
@@ -183,13 +204,13 @@ static void plant_dynamics(const double* restrict pp, const double* restrict q,
     if ((int)body[1] == 0) continue;
     const int dof = (int)body[2];
     double F[6], G[6];
-    mat6_vec(Ic[i], S[i], F);
+    inertia_times(&Ic[i], S[i], F);
     double s = 0.0;
     for (int k = 0; k < 6; ++k) s += S[i][k] * F[k];
     H[dof * NV + dof] = s + reflected[dof];
     int j = i;
     while ((int)pp[j * BODY_SIZE] >= 0) {
-      mat6t_vec(X[j], F, G);
+      force_to_parent(R[j], r[j], F, G);
       for (int k = 0; k < 6; ++k) F[k] = G[k];
       j = (int)pp[j * BODY_SIZE];
       const double* above = pp + j * BODY_SIZE;
