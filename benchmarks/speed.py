@@ -386,7 +386,7 @@ def markdown(data: dict) -> str:
     lines += ["## KR 16, LQR on every actuator: validate's arm simulation vs plain Drake", "",
               "*simulation*: the integration alone (AdvanceTo, or the native engine's); "
               "*whole run*: loading the URDF, the design, the loop, the engine's build "
-              "(flattening, the plant's symbolic equations and the C for the native engine; "
+              "(flattening, the plant's tree and the C for the native engine; "
               "the C compiled once per machine) and the simulation.", "",
               "| | simulation | whole run | steps | derivative evaluations |",
               "|---|---|---|---|---|"]

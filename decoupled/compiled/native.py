@@ -15,6 +15,9 @@ that it takes the steps the compiled engine takes and gives its numbers
 ``Simulator``'s interface that :func:`decoupled.stepping.advance` uses, so
 the step budget, the minimum step and the divergence checks are the same.
 
+:class:`~decoupled.compiled.native_arm.NativeArmLoop` does the same for an
+arm's loop, its ``MultibodyPlant`` included, on the same simulator.
+
 Needs a C compiler: ``$CC``, else ``cc``; without one, or where a loop
 cannot be built, ``engine="native"`` is refused with an
 :class:`~decoupled.errors.InputError` and ``"auto"`` runs the compiled engine
