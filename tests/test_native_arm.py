@@ -194,6 +194,9 @@ def test_validate_runs_the_engine_asked_for_and_says_which():
     assert v.redesigned.run.parameters["engine"] == "native"
     assert v.redesigned.prediction[0].parameters["engine"] == "native"
     assert v.to_dict()["options"]["engine"] == "auto"
+    from decoupled.validation.report import summary
+
+    assert re.search(r"lqr on the redesigned arm \S+ s \(\d+ steps, native engine\)", summary(v))
     compiled = validate("2r_decoupled", options=ValidationOptions(
         controller="lqr", tf=SHORT, computed_torque=False, engine="compiled"))
     assert compiled.redesigned.run.parameters["engine"] == "compiled"

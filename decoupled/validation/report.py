@@ -215,7 +215,8 @@ def _ratio(a: float, b: float) -> str:
 def _cost(run) -> str:
     if run.failure:
         return "failed (see warnings)"
-    return f"{run.wall_time:.3f} s ({run.steps} steps)"
+    engine = run.parameters.get("engine")
+    return f"{run.wall_time:.3f} s ({run.steps} steps{f', {engine} engine' if engine else ''})"
 
 
 def _row(label: str, result, below: dict | None = None) -> str:
