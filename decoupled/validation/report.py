@@ -118,9 +118,11 @@ def summary(validation) -> str:
                 f"  {v.controller} on all {len(v.redesigned.run.joints)} actuators: "
                 f"{p.net * 1e6:.2f} µs (median {p.median * 1e6:.2f} µs incl. "
                 f"{p.overhead * 1e6:.2f} µs)"]
-        lines.append(f"  simulation: computed torque {_cost(ct.run)}; {v.controller} on the "
-                     f"redesigned arm {_cost(v.redesigned.run)}; on the original arm "
-                     f"{_cost(v.original.run)}")
+    runs = [] if ct is None else [f"computed torque {_cost(ct.run)}"]
+    runs.append(f"{v.controller} on the redesigned arm {_cost(v.redesigned.run)}")
+    if v.original is not None:
+        runs.append(f"on the original arm {_cost(v.original.run)}")
+    lines += ([] if ct is not None else [""]) + ["  simulation: " + "; ".join(runs)]
     if v.warnings:
         lines += ["", "warnings:"] + [f"  {w}" for w in v.warnings]
     return "\n".join(lines)
