@@ -9,6 +9,7 @@ well within either engine's integration error.
 """
 
 import re
+import sys
 
 import numpy as np
 import pytest
@@ -327,3 +328,55 @@ def test_a_nan_from_the_compiled_plant_fails_the_check(monkeypatch):
     monkeypatch.setattr(NativeArmLoop, "evaluate", broken)
     with pytest.raises(NativeArmUnsupported, match=r"differ from the MultibodyPlant's by inf"):
         native.check_plant()
+
+
+def test_a_plant_with_constraints_is_refused():
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import RevoluteJoint, SpatialInertia
+
+    plant = MultibodyPlant(0.0)
+    inertia = SpatialInertia.SolidSphereWithMass(1.0, 0.1)
+    a, b = plant.AddRigidBody("a", inertia), plant.AddRigidBody("b", inertia)
+    ja = plant.AddJoint(RevoluteJoint("ja", plant.world_frame(), a.body_frame(), [0, 0, 1]))
+    jb = plant.AddJoint(RevoluteJoint("jb", a.body_frame(), b.body_frame(), [0, 0, 1]))
+    plant.AddCouplerConstraint(ja, jb, 1.0)   # what a URDF <mimic> makes
+    plant.Finalize()
+    with pytest.raises(NativeArmUnsupported, match=r"^the native engine models trees of joints "
+                       r"without constraints; this plant has 1 \(e\.g\. a URDF <mimic>\)"):
+        plant_parameters(plant)
+
+
+def test_the_translation_cache_is_safe_across_threads():
+    import threading
+
+    from pydrake.symbolic import Variable
+
+    from decoupled.compiled import c_code
+
+    t, x = Variable("t"), [Variable(f"s_x{i}") for i in range(2)]
+    failures = []
+
+    def structure(n):   # 200 structures: the cache (64) evicts while others look up
+        e = x[0]
+        for _ in range(n % 50 + 1):
+            e = e * x[1] + 1.5
+        return [e, x[1]] if n < 100 else [x[1], e]
+
+    def work(k):
+        for i in range(400):
+            try:
+                c_code.equations_source(t, x, structure((k * 1000 + i) % 200), [x[0]])
+            except Exception as e:  # any failure is the finding
+                failures.append(e)
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)   # threads switch often: races show
+    try:
+        threads = [threading.Thread(target=work, args=(k,)) for k in range(8)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert not failures, failures[:3]

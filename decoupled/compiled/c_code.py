@@ -15,6 +15,7 @@ import collections
 import functools
 import pathlib
 import re
+import threading
 
 import numpy as np
 from pydrake.symbolic import Expression, Variable, Variables
@@ -208,18 +209,21 @@ def equations_source(time: Variable, state, dynamics, signals, reported=(), *,
     plant = None if plant is None else tuple(int(n) for n in plant)
     # Translated once per structure: the C and which number each parameter is.
     key = (tuple(names), tuple(len(g) for g in groups), plant, skeleton)
-    cached = _SOURCES.pop(key, None)
+    with _SOURCES_LOCK:
+        cached = _SOURCES.pop(key, None)
     if cached is None:
         cached = _translated(skeleton.split(_SEPARATOR), [len(g) for g in groups], names,
                              plant)
-    _SOURCES[key] = cached   # most recent last
-    while len(_SOURCES) > _CACHE_SIZE:
-        del _SOURCES[next(iter(_SOURCES))]
+    with _SOURCES_LOCK:   # loops may be built in several threads
+        _SOURCES[key] = cached   # most recent last
+        while len(_SOURCES) > _CACHE_SIZE:
+            del _SOURCES[next(iter(_SOURCES))]
     source, tokens = cached
     return source, values[np.asarray(tokens, dtype=int)]
 
 
 _SOURCES: dict[tuple, tuple[str, list[int]]] = {}
+_SOURCES_LOCK = threading.Lock()
 
 
 def _translated(texts, sizes, names: dict[str, str], plant) -> tuple[str, list[int]]:

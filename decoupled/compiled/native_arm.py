@@ -60,6 +60,11 @@ class NativeArmUnsupported(InputError):
     compiled engine)."""
 
 
+def _first_line(error: Exception) -> str:
+    lines = str(error).strip().splitlines()
+    return lines[0] if lines else type(error).__name__
+
+
 def _pose(transform) -> tuple[np.ndarray, np.ndarray]:
     return transform.rotation().matrix(), transform.translation()
 
@@ -76,6 +81,10 @@ def plant_parameters(plant) -> tuple[np.ndarray, int]:
     if plant.time_step() > 0:
         raise NativeArmUnsupported("the native engine runs continuous-time plants; this "
                                    "MultibodyPlant is discrete (time_step > 0)")
+    if plant.num_constraints():
+        raise NativeArmUnsupported(f"the native engine models trees of joints without "
+                                   f"constraints; this plant has {plant.num_constraints()} "
+                                   "(e.g. a URDF <mimic>)")
     if plant.num_positions() != plant.num_velocities():
         raise NativeArmUnsupported("the native engine needs q̇ = v; this plant has "
                                    f"{plant.num_positions()} positions and "
@@ -263,7 +272,12 @@ class NativeArmLoop:
             xdot, y = self.evaluate(time, x)
             plant.SetPositionsAndVelocities(context, x[:n])
             actuation.FixValue(context, y[self._rows["actuation"]])
-            plant.CalcTimeDerivatives(context, derivatives)
+            try:
+                plant.CalcTimeDerivatives(context, derivatives)
+            except RuntimeError as e:
+                raise NativeArmUnsupported(
+                    f"the native engine cannot check its equations of '{self.loop.model.name}':"
+                    f" the MultibodyPlant's own dynamics fail ({_first_line(e)})") from None
             expected = derivatives.CopyToVector()
             difference = np.max(np.abs(xdot[:n] - expected) / (1 + np.abs(expected)))
             worst = max(worst, float(difference)) if np.isfinite(difference) else np.inf
