@@ -297,21 +297,15 @@ def _offset(body, pose):
     return FixedOffsetFrame(f"{body.name()}_{id(pose)}", body.body_frame(), pose)
 
 
-def test_a_six_joint_arm_builds_and_agrees():
-    import sys
-
-    sys.path.insert(0, str(URDF.parents[1] / "tests"))
+def test_a_six_joint_arm_builds_and_agrees(tmp_path):
     from arms import turntable_arm
 
     from decoupled.models.urdf_writer import to_urdf
 
-    path = URDF.parents[1] / ".pytest_six_joint_arm.urdf"
+    path = tmp_path / "six.urdf"
     path.write_text(to_urdf(turntable_arm([10.0] * 6, [0.5] * 6, name="six"), generator="test"))
-    try:
-        runs = [simulate_arm(loop=loop_of(str(path), "lqr", allow_coupled=True), engine=e)
-                for e in ("native", "compiled")]
-    finally:
-        path.unlink()
+    runs = [simulate_arm(loop=loop_of(str(path), "lqr", allow_coupled=True), engine=e)
+            for e in ("native", "compiled")]
     assert runs[0].steps == runs[1].steps
     assert_close(*runs, rel=1e-8)
 
@@ -380,3 +374,34 @@ def test_the_translation_cache_is_safe_across_threads():
     finally:
         sys.setswitchinterval(interval)
     assert not failures, failures[:3]
+
+
+def _door_catch(plant, instance):
+    # A force only within 0.05 rad of q1 = 0: random check states would miss it.
+    from pydrake.multibody.tree import DoorHinge, DoorHingeConfig
+
+    config = DoorHingeConfig()
+    config.spring_constant = config.dynamic_friction_torque = 0.0
+    config.static_friction_torque = config.viscous_friction = 0.0
+    config.catch_width, config.catch_torque = 0.05, 2.0
+    plant.AddForceElement(DoorHinge(plant.GetJointByName("joint_1", instance), config))
+
+
+def _gravity_off(plant, instance):
+    plant.set_gravity_enabled(instance, False)
+
+
+@pytest.mark.parametrize("hook, message", [
+    (_door_catch, r"the native engine models gravity, joint damping and the actuators; this "
+                  r"plant also has DoorHinge"),
+    (_gravity_off, r"the native engine applies gravity to every body; it is disabled for "
+                   r"'2r_decoupled'")], ids=["force element", "gravity disabled"])
+def test_plant_features_the_engine_lacks_are_refused_by_name(hook, message):
+    from decoupled.models.loading import load_model
+
+    def loop():
+        return loop_of(load_model("2r_decoupled", before_finalize=hook), allow_coupled=True)
+
+    with pytest.raises(NativeArmUnsupported, match="^" + message):
+        NativeArmLoop(loop())
+    assert simulate_arm(loop=loop()).parameters["engine"] == "compiled"

@@ -34,6 +34,7 @@ import ctypes
 from collections import deque
 
 import numpy as np
+from pydrake.multibody.tree import ForceElementIndex, ModelInstanceIndex
 from pydrake.symbolic import Expression
 from pydrake.symbolic import max as symbolic_max
 from pydrake.symbolic import min as symbolic_min
@@ -81,6 +82,20 @@ def plant_parameters(plant) -> tuple[np.ndarray, int]:
     if plant.time_step() > 0:
         raise NativeArmUnsupported("the native engine runs continuous-time plants; this "
                                    "MultibodyPlant is discrete (time_step > 0)")
+    extra = [type(plant.get_force_element(ForceElementIndex(i))).__name__
+             for i in range(plant.num_force_elements())]
+    extra = [name for name in extra if name != "UniformGravityFieldElement"]
+    if extra:
+        raise NativeArmUnsupported("the native engine models gravity, joint damping and the "
+                                   "actuators; this plant also has " + ", ".join(extra))
+    if plant.num_collision_geometries():
+        raise NativeArmUnsupported(f"the native engine has no contact; this plant has "
+                                   f"{plant.num_collision_geometries()} collision geometries")
+    for index in range(plant.num_model_instances()):
+        instance = ModelInstanceIndex(index)
+        if plant.GetBodyIndices(instance) and not plant.gravity_field().is_enabled(instance):
+            raise NativeArmUnsupported(f"the native engine applies gravity to every body; it "
+                                       f"is disabled for '{plant.GetModelInstanceName(instance)}'")
     if plant.num_constraints():
         raise NativeArmUnsupported(f"the native engine models trees of joints without "
                                    f"constraints; this plant has {plant.num_constraints()} "
@@ -104,6 +119,12 @@ def plant_parameters(plant) -> tuple[np.ndarray, int]:
             frames[int(joint.child_body().index())] = len(order)
             order.append(joint)
             queue.append(int(joint.child_body().index()))
+    reached = {int(joint.index()) for joint in order}
+    missing = [plant.get_joint(i).name() for i in plant.GetJointIndices()
+               if int(i) not in reached]
+    if missing:
+        raise NativeArmUnsupported("the native engine needs every joint on a path from the "
+                                   "world, parent to child; not " + ", ".join(missing))
     context = plant.CreateDefaultContext()
     rows = []
     for joint in order:

@@ -12,7 +12,8 @@
  *       accelerations and the base accelerating at −g (RBDA table 5.1);
  *   M(q): the composite-rigid-body algorithm (RBDA table 6.2), plus each joint's
  *       reflected rotor inertia on the diagonal;
- * and plant_dynamics() turns the applied generalized forces b into v̇ = M⁻¹ (b − c).
+ * and plant_dynamics() turns the applied generalized forces b into v̇ = M⁻¹ (b − c),
+ * bounded to ±1e300 (NaN: 1e300) as every derivative of a compiled loop is.
  *
  * The plant's parameters (BODY_SIZE numbers per body, then the gravity vector in the
  * world frame and NV reflected inertias):
@@ -224,4 +225,6 @@ static void plant_dynamics(const double* restrict pp, const double* restrict q,
   }
   for (int k = 0; k < NV; ++k) b[k] -= c[k];
   solve_spd(H, b);
+  /* bounded as every other derivative (decoupled.compiled.guards): NaN -> 1e300 */
+  for (int k = 0; k < NV; ++k) b[k] = drake_max(-1e300, drake_min(1e300, b[k]));
 }
