@@ -347,16 +347,10 @@ def _run_arm_compiled(loop, *, horizon, config, max_steps, max_wall_time, what) 
                         max_wall_time=max_wall_time, what=what,
                         check=DivergenceBound(loop.reference.profiles,
                                               _compiled_errors(compiled, "actuator_state")))
-    signals = compiled.signals(context)
-    values = compiled.values(context, ("ise", "joule", "tracking_error"))
-    desired = np.array([bang_bang_samples(p, signals["time"]) for p in loop.reference.profiles])
-    return ArmRun(ise=values["ise"], joule=values["joule"],
-                  max_torque=compiled.max_torque(context),
-                  final_error=values["tracking_error"], time=signals["time"],
-                  control=signals["control"], actuation=signals["actuation"],
-                  plant_state=signals["plant_state"],
-                  desired_state=np.concatenate([desired[:, 0], desired[:, 1]]),
-                  wall_time=wall_time, engine="compiled", **_statistics(simulator))
+    return _flat_arm_run(loop, compiled.signals(context),
+                         compiled.values(context, ("ise", "joule", "tracking_error")),
+                         max_torque=compiled.max_torque(context), wall_time=wall_time,
+                         engine="compiled", statistics=_statistics(simulator))
 
 
 def _run_arm_native(native, *, horizon, config, max_steps, max_wall_time, what) -> ArmRun:
@@ -368,13 +362,21 @@ def _run_arm_native(native, *, horizon, config, max_steps, max_wall_time, what) 
                         max_wall_time=max_wall_time, what=what,
                         check=DivergenceBound(loop.reference.profiles,
                                               _compiled_errors(native, "actuator_state")))
-    signals = native.signals(simulator)
-    values = native.values(simulator.get_context(), ("ise", "joule", "tracking_error"))
+    return _flat_arm_run(loop, native.signals(simulator),
+                         native.values(simulator.get_context(), ("ise", "joule",
+                                                                 "tracking_error")),
+                         max_torque=native.max_torque(simulator), wall_time=wall_time,
+                         engine="native", statistics=_statistics(simulator))
+
+
+def _flat_arm_run(loop, signals: dict, values: dict, *, max_torque, wall_time: float,
+                  engine: str, statistics: dict) -> ArmRun:
+    """The ArmRun of a compiled or native run: its logged ``signals``, the
+    metrics ``values`` at the end, the desired state at the logged times."""
     desired = np.array([bang_bang_samples(p, signals["time"]) for p in loop.reference.profiles])
-    return ArmRun(ise=values["ise"], joule=values["joule"],
-                  max_torque=native.max_torque(simulator),
+    return ArmRun(ise=values["ise"], joule=values["joule"], max_torque=max_torque,
                   final_error=values["tracking_error"], time=signals["time"],
                   control=signals["control"], actuation=signals["actuation"],
                   plant_state=signals["plant_state"],
                   desired_state=np.concatenate([desired[:, 0], desired[:, 1]]),
-                  wall_time=wall_time, engine="native", **_statistics(simulator))
+                  wall_time=wall_time, engine=engine, **statistics)

@@ -76,6 +76,12 @@ def add_budget_arguments(group, *, max_steps: int) -> None:
                        f"(default {DEFAULT_MAX_WALL_TIME:g}; inf for none)")
 
 
+def add_engine_argument(group, *, help: str) -> None:
+    """--engine auto|native|compiled|diagram (decoupled.engines), default auto."""
+    group.add_argument("--engine", choices=("auto", "native", "compiled", "diagram"),
+                       default="auto", help=help)
+
+
 def add_arm_motion_arguments(group, *, horizon_help: str) -> None:
     """--theta-f (rad, one for all or one per actuator), its alias --targets
     (deg), --tf (alias --duration) and --horizon: an arm's reference motion in

@@ -17,6 +17,7 @@ from decoupled.commands.options import (
     add_budget_arguments,
     add_controller_argument,
     add_controller_flags,
+    add_engine_argument,
     add_robot_argument,
     apply_controller_flags,
 )
@@ -60,14 +61,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     numerics.add_argument("--fixed-step", type=float, metavar="S",
                           help="integrate with this fixed step instead of error control")
     add_budget_arguments(numerics, max_steps=DEFAULT_MAX_STEPS)
-    numerics.add_argument("--engine", choices=("auto", "native", "compiled", "diagram"),
-                          default="auto",
-                          help="auto (default): native where a C compiler is found, else "
-                          "compiled; native: the loop's equations as machine code, "
-                          "integrated by Drake's integrators rewritten in C; compiled: the "
-                          "equations as one C++ system run by Drake's Simulator; diagram: "
-                          "Drake's Simulator on the loop's Diagram itself. The same steps "
-                          "and numbers on every engine; only the time differs")
+    add_engine_argument(numerics,
+                        help="auto (default): native where a C compiler is found, else "
+                        "compiled; native: the loop's equations as machine code, "
+                        "integrated by Drake's integrators rewritten in C; compiled: the "
+                        "equations as one C++ system run by Drake's Simulator; diagram: "
+                        "Drake's Simulator on the loop's Diagram itself. The same steps "
+                        "and numbers on every engine; only the time differs")
     output = parser.add_argument_group("output")
     output.add_argument("--json", action="store_true",
                         help="print one JSON object instead of a summary")
