@@ -405,3 +405,12 @@ def test_plant_features_the_engine_lacks_are_refused_by_name(hook, message):
     with pytest.raises(NativeArmUnsupported, match="^" + message):
         NativeArmLoop(loop())
     assert simulate_arm(loop=loop()).parameters["engine"] == "compiled"
+
+
+def test_sweep_rows_say_which_engine_simulated_them():
+    from decoupled.sweep import arm as arm_sweep
+
+    row = {"run": 0, "controller": "lqr", "point": 0, "sample": 0, "payload_mass": 1.0}
+    (record,) = arm_sweep.run_rows([row], robot="2r")
+    assert record["status"] == "ok"
+    assert (record["engine"], record["simulation_engine"]) == ("arm", "native")

@@ -135,7 +135,7 @@ def run_arm(values: dict, controller: str, robot: str, *,
             "max_torque": [j.max_torque for j in result.joints],
             "final_error": [j.final_error for j in result.joints],
             "steps": result.steps, "wall_time": result.wall_time,
-            "warnings": list(result.warnings)}
+            "warnings": list(result.warnings), "simulation_engine": result.parameters["engine"]}
 
 
 #: The warning of a run on a model that fails the decoupling check.
@@ -167,6 +167,7 @@ def run_rows(rows: list[dict], *, robot: str, max_wall_time: float = DEFAULT_MAX
             record["joule"] = sum(result["joule"])
             record["max_torque"] = max(result["max_torque"])
             record["steps"] = result["steps"]
+            record["simulation_engine"] = result["simulation_engine"]
             record["warnings"] = "; ".join(result["warnings"]) or None
         out.append(record)
     return out

@@ -176,7 +176,7 @@ def run_simulate(run: JointRun, paper_step: float, *,
     return {"ise": result.ise, "joule": result.joule, "max_torque": result.max_torque,
             "final_error": result.final_error, "steps": result.steps,
             "step_error": math.nan, "wall_time": result.wall_time, "status": "ok",
-            "reason": None}
+            "reason": None, "simulation_engine": result.parameters["engine"]}
 
 
 def run_rows(rows: list[dict], *, robot: str, engine: str, steps: int, tolerance: float,

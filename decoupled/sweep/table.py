@@ -19,7 +19,9 @@ controller or reference refuses) or "failed" (the simulation failed), with
   unnumbered ones are sums, the largest for max_torque) and ``warnings``
   (limits the run exceeded);
 * ``steps`` (integrator steps), ``wall_time`` (s; a batched run's share of
-  its batches), ``engine`` ("batched", "simulate" or "arm").
+  its batches), ``engine`` ("batched", "simulate" or "arm") and, for a run
+  simulated by ``simulate``/``simulate_arm``, ``simulation_engine``: the
+  engine that ran it ("native", "compiled"; see :mod:`decoupled.engines`).
 """
 
 from __future__ import annotations
@@ -54,7 +56,8 @@ def columns(checked: CheckedSpec, actuators: int = 0) -> list[tuple[str, str]]:
         for metric in ("ise", "joule", "max_torque", "final_error"):
             out += [(f"{metric}_{i}", "float") for i in range(1, actuators + 1)]
         out.append(("warnings", "text"))
-    out += [("steps", "int"), ("wall_time", "float"), ("engine", "text")]
+    out += [("steps", "int"), ("wall_time", "float"), ("engine", "text"),
+            ("simulation_engine", "text")]
     return out
 
 
