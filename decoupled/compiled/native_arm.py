@@ -70,15 +70,11 @@ def _pose(transform) -> tuple[np.ndarray, np.ndarray]:
     return transform.rotation().matrix(), transform.translation()
 
 
-def plant_parameters(plant) -> tuple[np.ndarray, int]:
-    """(the parameters of ``plant``'s rigid-body tree for native_plant.c, the
-    number of bodies in it).
-
-    Raises:
-        NativeArmUnsupported: for a discrete plant, positions that are not
-            the velocities (q̇ ≠ v), or a joint that is not a weld, revolute
-            or prismatic joint.
-    """
+def check_supported(plant) -> None:
+    """Raises NativeArmUnsupported, naming it, for anything in ``plant``'s
+    continuous dynamics that native_plant.c and the loop's forces leave out:
+    a discrete plant, force elements other than gravity, collision geometry
+    (contact), constraints, gravity disabled on a model instance, q̇ ≠ v."""
     if plant.time_step() > 0:
         raise NativeArmUnsupported("the native engine runs continuous-time plants; this "
                                    "MultibodyPlant is discrete (time_step > 0)")
@@ -104,6 +100,18 @@ def plant_parameters(plant) -> tuple[np.ndarray, int]:
         raise NativeArmUnsupported("the native engine needs q̇ = v; this plant has "
                                    f"{plant.num_positions()} positions and "
                                    f"{plant.num_velocities()} velocities")
+
+
+def plant_parameters(plant) -> tuple[np.ndarray, int]:
+    """(the parameters of ``plant``'s rigid-body tree for native_plant.c, the
+    number of bodies in it).
+
+    Raises:
+        NativeArmUnsupported: as :func:`check_supported`, and for a joint that
+            is not a weld, revolute or prismatic joint, or not on a path from
+            the world, parent to child.
+    """
+    check_supported(plant)
     children = {}
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
@@ -337,4 +345,4 @@ class NativeArmLoop:
 
 
 __all__ = ["PLANT_CHECK_TOLERANCE", "NativeArmLoop", "NativeArmUnsupported", "applied_forces",
-           "plant_parameters"]
+           "check_supported", "plant_parameters"]
