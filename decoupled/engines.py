@@ -255,6 +255,8 @@ class ArmRun:
             (× N, rad, rad/s); desired_state: [φd; φ̇d] (2n × N).
         steps, derivative_evaluations, wall_time: as LoopRun.
         engine: the engine that ran ("native", "compiled" or "diagram").
+        engine_note: with engine "auto", why the native engine did not run
+            the plant (or None).
     """
 
     ise: np.ndarray
@@ -270,6 +272,7 @@ class ArmRun:
     derivative_evaluations: int
     wall_time: float
     engine: str
+    engine_note: str | None = None
 
 
 _ARM_LOGGED = ("plant_state", "desired_state", "actuation")
@@ -282,12 +285,13 @@ def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
     ArmDiagram) from rest at its reference's φ0 over [0, horizon] (s).
 
     ``engine``: "native" (:class:`~decoupled.compiled.native_arm.NativeArmLoop`:
-    the plant's equations of motion compiled too), "compiled" (the plant and
+    the plant's rigid-body dynamics compiled too), "compiled" (the plant and
     one C++ system for the rest), "diagram", or "auto" (the default): native
     where a C compiler is found and the native engine models the plant and
-    has the integrator, else compiled. The native engine's numbers are the
-    compiled engine's to rounding (not bit for bit: its forward dynamics is a
-    Cholesky solve, the plant's an articulated-body algorithm).
+    has the integrator, else compiled (``ArmRun.engine_note`` then says why
+    the plant was not run natively). The native engine's numbers are the
+    compiled engine's to rounding (not bit for bit: Newton–Euler, composite
+    bodies and Cholesky where the plant uses its articulated-body algorithm).
 
     Raises:
         InputError: on an unknown engine, or "native" where it cannot run.
@@ -306,7 +310,12 @@ def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
             if isinstance(e, BuildError):
                 warnings.warn(f"{e}; running the compiled engine instead", RuntimeWarning,
                               stacklevel=2)
-            resolved = "compiled"
+                return _run_arm_compiled(loop, horizon=horizon, config=config,
+                                         max_steps=max_steps, max_wall_time=max_wall_time,
+                                         what=what)
+            run = _run_arm_compiled(loop, horizon=horizon, config=config, max_steps=max_steps,
+                                    max_wall_time=max_wall_time, what=what)
+            return dataclasses.replace(run, engine_note=str(e))
         else:
             return _run_arm_native(native, horizon=horizon, config=config,
                                    max_steps=max_steps, max_wall_time=max_wall_time, what=what)

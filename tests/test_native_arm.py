@@ -404,7 +404,9 @@ def test_plant_features_the_engine_lacks_are_refused_by_name(hook, message):
 
     with pytest.raises(NativeArmUnsupported, match="^" + message):
         NativeArmLoop(loop())
-    assert simulate_arm(loop=loop()).parameters["engine"] == "compiled"
+    result = simulate_arm(loop=loop())
+    assert result.parameters["engine"] == "compiled"
+    assert re.match(message, result.parameters["engine_note"])
 
 
 def test_sweep_rows_say_which_engine_simulated_them():

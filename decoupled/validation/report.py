@@ -218,7 +218,9 @@ def _cost(run) -> str:
     if run.failure:
         return "failed (see warnings)"
     engine = run.parameters.get("engine")
-    return f"{run.wall_time:.3f} s ({run.steps} steps{f', {engine} engine' if engine else ''})"
+    note = run.parameters.get("engine_note")
+    said = (f", {engine} engine" if engine else "") + (f" — {note}" if note else "")
+    return f"{run.wall_time:.3f} s ({run.steps} steps{said})"
 
 
 def _row(label: str, result, below: dict | None = None) -> str:

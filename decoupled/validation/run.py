@@ -216,6 +216,7 @@ def simulate_arm(*, loop, horizon: float | None = None,
     peaks, limits, warnings = _check_limits(loop, trace)
     parameters = {"horizon": horizon, "reference": reference.to_dict(),
                   "integrator": integrator_description(config), "engine": run.engine,
+                  **({"engine_note": run.engine_note} if run.engine_note else {}),
                   **getattr(loop, "description", dict)()}
     joints = tuple(JointMetrics(joint=names[i], ise=float(ise[i]), joule=float(joule[i]),
                                 max_torque=float(max_torque[i]),
