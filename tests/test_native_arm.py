@@ -291,10 +291,14 @@ def test_the_tree_algorithms_match_drake_on_every_joint_type_and_a_branching_tre
         assert vdot(q, v, damped) == pytest.approx(expected, rel=1e-11, abs=1e-11)
 
 
+_FRAMES = iter(range(10**9))
+
+
 def _offset(body, pose):
     from pydrake.multibody.tree import FixedOffsetFrame
 
-    return FixedOffsetFrame(f"{body.name()}_{id(pose)}", body.body_frame(), pose)
+    # named by a counter: id(pose) repeats once a pose is freed (a flaky name clash)
+    return FixedOffsetFrame(f"{body.name()}_{next(_FRAMES)}", body.body_frame(), pose)
 
 
 def test_a_six_joint_arm_builds_and_agrees(tmp_path):
