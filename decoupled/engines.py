@@ -288,8 +288,9 @@ def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
     the plant's rigid-body dynamics compiled too), "compiled" (the plant and
     one C++ system for the rest), "diagram", or "auto" (the default): native
     where a C compiler is found and the native engine models the plant and
-    has the integrator, else compiled (``ArmRun.engine_note`` then says why
-    the plant was not run natively). The native engine's numbers are the
+    has the integrator, else compiled — for a computed-torque loop (an
+    InverseDynamicsController) its Diagram — with ``ArmRun.engine_note``
+    saying why the plant was not run natively. The native engine's numbers are the
     compiled engine's to rounding (not bit for bit: Newton–Euler, composite
     bodies and Cholesky where the plant uses its articulated-body algorithm).
 
@@ -298,6 +299,13 @@ def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
         SimulationError: as :func:`decoupled.stepping.advance`.
     """
     resolved = check_engine(engine, config)
+    # auto's other engine: the Diagram for a computed-torque loop, whose controller's
+    # plant compiles to inverse-dynamics expressions too large to be worth it.
+    fallback = "diagram" if _has_inverse_dynamics(loop) else "compiled"
+    if engine == "auto" and resolved == "compiled":
+        resolved = fallback
+    kwargs = dict(horizon=horizon, config=config, max_steps=max_steps,
+                  max_wall_time=max_wall_time, what=what)
     if resolved == "native":
         from decoupled.compiled.c_build import BuildError
         from decoupled.compiled.native_arm import NativeArmLoop, NativeArmUnsupported
@@ -307,21 +315,20 @@ def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
         except (NativeArmUnsupported, BuildError) as e:
             if engine == "native":
                 raise
+            run = _ARM_ENGINES[fallback]
             if isinstance(e, BuildError):
-                warnings.warn(f"{e}; running the compiled engine instead", RuntimeWarning,
+                warnings.warn(f"{e}; running the {fallback} engine instead", RuntimeWarning,
                               stacklevel=2)
-                return _run_arm_compiled(loop, horizon=horizon, config=config,
-                                         max_steps=max_steps, max_wall_time=max_wall_time,
-                                         what=what)
-            run = _run_arm_compiled(loop, horizon=horizon, config=config, max_steps=max_steps,
-                                    max_wall_time=max_wall_time, what=what)
-            return dataclasses.replace(run, engine_note=str(e))
-        else:
-            return _run_arm_native(native, horizon=horizon, config=config,
-                                   max_steps=max_steps, max_wall_time=max_wall_time, what=what)
-    run = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}[resolved]
-    return run(loop, horizon=horizon, config=config, max_steps=max_steps,
-               max_wall_time=max_wall_time, what=what)
+                return run(loop, **kwargs)
+            return dataclasses.replace(run(loop, **kwargs), engine_note=str(e))
+        return _run_arm_native(native, **kwargs)
+    return _ARM_ENGINES[resolved](loop, **kwargs)
+
+
+def _has_inverse_dynamics(loop) -> bool:
+    from pydrake.systems.controllers import InverseDynamicsController
+
+    return any(isinstance(s, InverseDynamicsController) for s in loop.GetSystems())
 
 
 def _run_arm_diagram(loop, *, horizon, config, max_steps, max_wall_time, what) -> ArmRun:
@@ -389,3 +396,6 @@ def _flat_arm_run(loop, signals: dict, values: dict, *, max_torque, wall_time: f
                   plant_state=signals["plant_state"],
                   desired_state=np.concatenate([desired[:, 0], desired[:, 1]]),
                   wall_time=wall_time, engine=engine, **statistics)
+
+
+_ARM_ENGINES = {"compiled": _run_arm_compiled, "diagram": _run_arm_diagram}

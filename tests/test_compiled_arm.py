@@ -53,7 +53,7 @@ def test_coupled_arm_compiles_too():
                                                                rel=1e-9)
 
 
-def test_computed_torque_compiles_but_runs_on_the_diagram_by_default():
+def test_computed_torque_compiles_but_is_not_run_compiled_by_default():
     def loop():
         model, control_model = load_model("2r_coupled"), load_model("2r_coupled")
         reference = arm_reference(model.actuator_map, model.joint_limits, duration=SHORT)
@@ -66,5 +66,8 @@ def test_computed_torque_compiles_but_runs_on_the_diagram_by_default():
     assert compiled.steps == diagram.steps
     assert [j.joule for j in compiled.joints] == pytest.approx([j.joule for j in diagram.joints],
                                                                rel=1e-9)
-    # ... but those expressions are large, so by default such a loop runs on its Diagram.
-    assert simulate_arm(loop=loop()).steps == diagram.steps
+    # ... but those expressions are large: by default such a loop runs native (its
+    # controller's inverse dynamics in C, tests/test_native_arm.py), else on its Diagram.
+    default = simulate_arm(loop=loop())
+    assert default.steps == diagram.steps
+    assert default.parameters["engine"] in ("native", "diagram")

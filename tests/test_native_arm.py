@@ -420,3 +420,52 @@ def test_sweep_rows_say_which_engine_simulated_them():
     (record,) = arm_sweep.run_rows([row], robot="2r")
     assert record["status"] == "ok"
     assert (record["engine"], record["simulation_engine"]) == ("arm", "native")
+
+
+def _computed_torque_loop(model, gains):
+    from decoupled.decoupling import check_decoupling
+    from decoupled.models.loading import load_model
+    from decoupled.validation.computed_torque import ComputedTorqueLoop, default_gains
+    from decoupled.validation.reference import arm_reference
+
+    loaded = load_model(model)
+    reference = arm_reference(loaded.actuator_map, loaded.joint_limits, duration=1.0)
+    inertias = check_decoupling(loaded.plant, loaded.actuator_map).actuator_inertias
+    kp, kd = default_gains(arm(gains), inertias)
+    return ComputedTorqueLoop(loaded, load_model(model), reference, kp=kp, kd=kd,
+                              torque_scales=reference.torque_scales(inertias))
+
+
+@pytest.mark.parametrize("model, gains", [("2r_coupled", "2r"), ("kr16_original", "3r")])
+def test_computed_torque_runs_natively_with_the_diagrams_numbers(model, gains):
+    native = simulate_arm(loop=_computed_torque_loop(model, gains))
+    diagram = simulate_arm(loop=_computed_torque_loop(model, gains), engine="diagram")
+    assert native.parameters["engine"] == "native"
+    assert native.steps == diagram.steps
+    for a, b in zip(diagram.joints, native.joints, strict=True):
+        assert b.joule == pytest.approx(a.joule, rel=1e-9)
+        assert b.max_torque == pytest.approx(a.max_torque, rel=1e-9)
+        assert b.ise == pytest.approx(a.ise, rel=1e-6, abs=1e-18)   # ~1e-14 rad²·s
+
+
+def test_a_wrong_computed_torque_law_fails_the_check(monkeypatch):
+    import decoupled.compiled.native_arm as native_arm
+
+    real = native_arm._commanded_accelerations
+
+    def without_damping(loop, controller, flat, plant_state):
+        n = len(plant_state) // 2
+        accelerations = real(loop, controller, flat, plant_state)
+        return [a - loop.kd[i] * (-plant_state[n + i]) for i, a in enumerate(accelerations)]
+
+    monkeypatch.setattr(native_arm, "_commanded_accelerations", without_damping)
+    with pytest.raises(NativeArmUnsupported, match=r"^the native engine's computed-torque "
+                       r"controller on '2r_coupled' commands an actuation that differs from "
+                       r"the Diagram's by \S+ \(relative\) at a check state"):
+        NativeArmLoop(_computed_torque_loop("2r_coupled", "2r"))
+
+
+def test_without_a_compiler_computed_torque_runs_on_its_diagram(monkeypatch):
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    result = simulate_arm(loop=_computed_torque_loop("2r_coupled", "2r"))
+    assert result.parameters["engine"] == "diagram"

@@ -83,13 +83,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                       help="also time one control evaluation of the computed-torque and the "
                       "per-joint controllers (a microbenchmark, a few seconds)")
     add_budget_arguments(runs, max_steps=DEFAULT_MAX_STEPS)
-    add_engine_argument(runs, help="what runs each arm's per-actuator loop and the predictions: "
+    add_engine_argument(runs, help="what runs each arm's loop and the predictions: "
                         "auto (default): native where a C compiler is found and the native "
                         "engine models the plant, else compiled; native: the loop and the "
                         "plant's rigid-body dynamics (read from the MultibodyPlant) as "
                         "machine code; compiled: the MultibodyPlant and one C++ system for "
-                        "the rest; diagram: the loop's Diagram. The computed-torque baseline "
-                        "runs as a Diagram")
+                        "the rest; diagram: the loop's Diagram. With compiled, the "
+                        "computed-torque baseline runs as a Diagram")
     runs.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE, metavar="R",
                       help="allowed relative difference between the redesigned arm and "
                       f"its prediction (default {DEFAULT_TOLERANCE:g})")

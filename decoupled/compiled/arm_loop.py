@@ -51,10 +51,12 @@ def reference_substitutes(diagram: Diagram, time: Variable) -> dict:
     return {s: bang_bang_expressions(s.profile, time) for s in bang_bang_sources(diagram)}
 
 
-def arm_equations(loop: Diagram, plant: MultibodyPlant) -> tuple[FlatDiagram, list[Variable]]:
+def arm_equations(loop: Diagram, plant: MultibodyPlant,
+                  substitutes=None) -> tuple[FlatDiagram, list[Variable]]:
     """(the FlatDiagram of ``loop`` around ``plant``, the Variables that stand
     for the plant's state [q; v]): the references in closed form, the plant's
-    state output as those variables.
+    state output as those variables, and other ``substitutes`` (as
+    FlatDiagram's).
 
     Raises:
         InputError: if the loop cannot be flattened, or it drives another input
@@ -64,8 +66,7 @@ def arm_equations(loop: Diagram, plant: MultibodyPlant) -> tuple[FlatDiagram, li
     state = [Variable(f"plant_x{i}") for i in range(plant.num_multibody_states())]
     outputs = [None] * plant.num_output_ports()
     outputs[plant.get_state_output_port().get_index()] = [Expression(v) for v in state]
-    substitutes = reference_substitutes(loop, time)
-    substitutes[plant] = outputs
+    substitutes = {**reference_substitutes(loop, time), **(substitutes or {}), plant: outputs}
     flat = FlatDiagram(loop, time=time, substitutes=substitutes)
     for index in range(plant.num_input_ports()):
         port = plant.get_input_port(index)

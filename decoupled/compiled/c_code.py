@@ -113,9 +113,11 @@ class _Translation:
 _TEMPORARY = re.compile(r"\bv\d+\b")
 
 
-def _function(name: str, temporaries: dict[str, str], outputs: dict[str, list[str]]) -> str:
-    """A C function ``name(p, t, x, target, ...)`` writing, for each target
-    array of ``outputs``, its values.
+def _function(name: str, temporaries: dict[str, str], outputs: dict[str, list[str]],
+              inputs=()) -> str:
+    """A C function ``name(p, t, x, input, ..., target, ...)`` writing, for
+    each target array of ``outputs``, its values (``inputs``: the names of
+    further arrays it reads).
 
     A temporary used more than once is computed once, first; one used once
     is written where it is used, so that inside ``c ? a : b`` only the branch
@@ -140,8 +142,9 @@ def _function(name: str, temporaries: dict[str, str], outputs: dict[str, list[st
             lines.append(f"  const double {temporary} = {code};")
     lines += [f"  {target}[{i}] = {expand(value)};" for target, i, value in values]
     targets = "".join(f", double* restrict {target}" for target in outputs)
+    read = "".join(f", const double* restrict {array}" for array in inputs)
     return (f"static void {name}(const double* restrict p, double t, "
-            f"const double* restrict x{targets}) {{\n"
+            f"const double* restrict x{read}{targets}) {{\n"
             "  (void)p; (void)t; (void)x;\n" + "\n".join(lines) + "\n}\n")
 
 
@@ -187,25 +190,36 @@ def c_source(flat, signals, reported=()) -> tuple[str, np.ndarray]:
 
 
 def equations_source(time: Variable, state, dynamics, signals, reported=(), *,
-                     plant=None) -> tuple[str, np.ndarray]:
+                     plant=None, computed_torque=None) -> tuple[str, np.ndarray]:
     """:func:`c_source` for ẋ = ``dynamics`` (expressions of ``time`` and
     ``state``). With ``plant`` = (bodies, velocities) the state starts with a
     rigid-body tree's [q; v] and its entries of ``dynamics`` from
     ``velocities`` on are the generalized forces b applied to it: ẋ there is
     v̇ = M⁻¹ (b − c), computed by ``native_plant.c`` from the plant's
     parameters, which follow the returned ones in the loop's parameter
-    vector (``plant_dynamics(p + K, ...)``, K the number returned)."""
+    vector (``plant_dynamics(p + K, ...)``, K the number returned).
+
+    With ``computed_torque`` = (τ, a), Variables τ (one per velocity) in
+    ``dynamics`` and ``signals`` stand for a computed-torque controller's
+    output τ = M a + C v − τg of its own model (a second tree of the same
+    size, whose parameters follow the plant's), at the commanded
+    accelerations a (expressions of the time and the state)."""
     variables = [time, *state]
     names = {time.get_name(): "t"}
     names.update({v.get_name(): f"x[{i}]" for i, v in enumerate(state)})
-    if len(names) != len(variables) or not all(
-            re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v.get_name()) for v in variables):
-        raise InputError("the native engine needs the time and the states named apart by "
-                         "plain identifiers: " + ", ".join(v.get_name() for v in variables))
-    groups = [[_expression(e) for e in group] for group in (dynamics, signals, reported)]
-    expressions = [e for group in groups for e in group]
-    _check_variables(expressions, Variables(variables))
-    skeleton, values = _skeleton(e.to_string() for e in expressions)
+    torques, accelerations = computed_torque if computed_torque is not None else ((), ())
+    names.update({v.get_name(): f"u[{i}]" for i, v in enumerate(torques)})
+    if len(names) != len(variables) + len(torques) or not all(
+            re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", v.get_name())
+            for v in [*variables, *torques]):
+        raise InputError("the native engine needs the time, the states and the controller's "
+                         "torques named apart by plain identifiers: "
+                         + ", ".join(v.get_name() for v in [*variables, *torques]))
+    groups = [[_expression(e) for e in group]
+              for group in (accelerations, dynamics, signals, reported)]
+    _check_variables([*groups[0], *groups[3]], Variables(variables))
+    _check_variables([*groups[1], *groups[2]], Variables([*variables, *torques]))
+    skeleton, values = _skeleton(e.to_string() for group in groups for e in group)
     plant = None if plant is None else tuple(int(n) for n in plant)
     # Translated once per structure: the C and which number each parameter is.
     key = (tuple(names), tuple(len(g) for g in groups), plant, skeleton)
@@ -213,7 +227,7 @@ def equations_source(time: Variable, state, dynamics, signals, reported=(), *,
         cached = _SOURCES.pop(key, None)
     if cached is None:
         cached = _translated(skeleton.split(_SEPARATOR), [len(g) for g in groups], names,
-                             plant)
+                             len(state), plant)
     with _SOURCES_LOCK:   # loops may be built in several threads
         _SOURCES[key] = cached   # most recent last
         while len(_SOURCES) > _CACHE_SIZE:
@@ -226,30 +240,41 @@ _SOURCES: dict[tuple, tuple[str, list[int]]] = {}
 _SOURCES_LOCK = threading.Lock()
 
 
-def _translated(texts, sizes, names: dict[str, str], plant) -> tuple[str, list[int]]:
+def _translated(texts, sizes, names: dict[str, str], states: int,
+                plant) -> tuple[str, list[int]]:
     """(C source, the number token of each parameter) of the printed
-    expressions ``texts`` (numbers as tokens): ``sizes`` of the dynamics,
-    the signals and the reported outputs."""
+    expressions ``texts`` (numbers as tokens): ``sizes`` of the commanded
+    accelerations, the dynamics, the signals and the reported outputs."""
     def variable(match):
         return names.get(match.group(0), match.group(0))
 
     texts = [_IDENTIFIER.sub(variable, text) for text in texts]
     ends = np.cumsum(sizes)
-    dynamics_texts, signal_texts, reported_texts = (
+    acceleration_texts, dynamics_texts, signal_texts, reported_texts = (
         texts[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
+    controlled = bool(acceleration_texts)
     if plant is not None:
         bodies, velocities = plant
         if not (velocities > 0 and 2 * velocities <= len(dynamics_texts)):
             raise InputError(f"a plant of {velocities} velocities does not fit a loop of "
                              f"{len(dynamics_texts)} states")
+    if controlled and (plant is None or len(acceleration_texts) != plant[1]):
+        raise InputError("a computed-torque controller needs the plant, and one commanded "
+                         "acceleration per velocity")
     translate = _Translation()
+    stage = ""
+    if controlled:
+        accelerations = [translate(text) for text in acceleration_texts]
+        stage = _function("commanded_acceleration", dict(translate.temporaries),
+                          {"acc": accelerations})
     dynamics = [translate(text) for text in dynamics_texts]
     of_dynamics = dict(translate.temporaries)
     logged = [translate(text) for text in signal_texts]
     suffix = "_parts" if plant is not None else ""
-    derivatives = _function("derivatives" + suffix, of_dynamics, {"xdot": dynamics})
+    inputs = ("u",) if controlled else ()
+    derivatives = _function("derivatives" + suffix, of_dynamics, {"xdot": dynamics}, inputs)
     both = _function("derivatives_and_signals" + suffix, translate.temporaries,
-                     {"xdot": dynamics, "y": logged})
+                     {"xdot": dynamics, "y": logged}, inputs)
     report = _Translation()
     report.constants = translate.constants   # one parameter vector
     values = [report(text) for text in reported_texts]
@@ -257,11 +282,13 @@ def _translated(texts, sizes, names: dict[str, str], plant) -> tuple[str, list[i
     head = ""
     if plant is not None:   # the plant's parameters after every other
         head = (f"#define NB {bodies}\n#define NV {velocities}\n#define NM NV\n{_SOLVE}"
-                f"{_plant_text()}#define PLANT_P (p + {len(translate.constants)})\n")
-        derivatives += _PLANT_DERIVATIVES
-        both += _PLANT_BOTH
+                f"{_plant_text()}#define PLANT_P (p + {len(translate.constants)})\n"
+                "#define CONTROL_P (PLANT_P + NB * BODY_SIZE + 3 + NV)\n")
+        wrappers = _CONTROLLED if controlled else _PLANT
+        derivatives += wrappers["derivatives"]
+        both += wrappers["both"]
     source = (f"/* generated by decoupled.compiled.native */\n{_PRELUDE}"
-              f"#define NX {len(names) - 1}\n#define NS {len(signal_texts)}\n{head}"
+              f"#define NX {states}\n#define NS {len(signal_texts)}\n{head}{stage}"
               f"{derivatives}{both}{outputs}")
     return source, translate.constants
 
@@ -298,17 +325,37 @@ _SOLVE = """static void solve_spd(double* restrict m, double* restrict b) {
 }
 """
 
-_PLANT_DERIVATIVES = """static void derivatives(const double* restrict p, double t,
-                        const double* restrict x, double* restrict xdot) {
+_SIGNATURES = {
+    "derivatives": ("static void derivatives(const double* restrict p, double t,\n"
+                    "                        const double* restrict x, double* restrict xdot)"),
+    "both": ("static void derivatives_and_signals(const double* restrict p, double t,\n"
+             "                                    const double* restrict x,\n"
+             "                                    double* restrict xdot, double* restrict y)")}
+_PLANT = {
+    "derivatives": _SIGNATURES["derivatives"] + """ {
   derivatives_parts(p, t, x, xdot);
   plant_dynamics(PLANT_P, x, x + NV, xdot + NV);
 }
-"""
-
-_PLANT_BOTH = """static void derivatives_and_signals(const double* restrict p, double t,
-                                    const double* restrict x, double* restrict xdot,
-                                    double* restrict y) {
+""",
+    "both": _SIGNATURES["both"] + """ {
   derivatives_and_signals_parts(p, t, x, xdot, y);
   plant_dynamics(PLANT_P, x, x + NV, xdot + NV);
 }
-"""
+"""}
+_CONTROLLED = {
+    "derivatives": _SIGNATURES["derivatives"] + """ {
+  double acc[NV], u[NV];
+  commanded_acceleration(p, t, x, acc);
+  inverse_dynamics(CONTROL_P, x, x + NV, acc, u);
+  derivatives_parts(p, t, x, u, xdot);
+  plant_dynamics(PLANT_P, x, x + NV, xdot + NV);
+}
+""",
+    "both": _SIGNATURES["both"] + """ {
+  double acc[NV], u[NV];
+  commanded_acceleration(p, t, x, acc);
+  inverse_dynamics(CONTROL_P, x, x + NV, acc, u);
+  derivatives_and_signals_parts(p, t, x, u, xdot, y);
+  plant_dynamics(PLANT_P, x, x + NV, xdot + NV);
+}
+"""}

@@ -35,7 +35,7 @@ from collections import deque
 
 import numpy as np
 from pydrake.multibody.tree import ForceElementIndex, ModelInstanceIndex
-from pydrake.symbolic import Expression
+from pydrake.symbolic import Expression, Variable
 from pydrake.symbolic import max as symbolic_max
 from pydrake.symbolic import min as symbolic_min
 
@@ -197,6 +197,44 @@ def applied_forces(plant, state, u) -> list:
     return b
 
 
+def _computed_torque_controller(loop):
+    """The loop's InverseDynamicsController, if it is a computed-torque loop
+    (one with ``controller``, ``kp`` and ``kd``), else None; NativeArmUnsupported
+    for an InverseDynamicsController the engine cannot read."""
+    from pydrake.systems.controllers import InverseDynamicsController
+
+    controller = getattr(loop, "controller", None)
+    if isinstance(controller, InverseDynamicsController):
+        if not (hasattr(loop, "kp") and hasattr(loop, "kd")) or \
+                controller.num_input_ports() != 3:
+            raise NativeArmUnsupported("the native engine runs an InverseDynamicsController "
+                                       "with reference accelerations and known gains only")
+        return controller
+    for system in loop.GetSystems():
+        if isinstance(system, InverseDynamicsController):
+            raise NativeArmUnsupported("the native engine runs an InverseDynamicsController "
+                                       "of a ComputedTorqueLoop only")
+    return None
+
+
+def _commanded_accelerations(loop, controller, flat, plant_state) -> list:
+    """a = a_d + kp (q_d − q) + kd (v_d − v), the controller's commanded
+    accelerations as expressions (no integral action: ki = 0)."""
+    n = len(plant_state) // 2
+    estimated = flat.subsystem_input(controller,
+                                     controller.get_input_port_estimated_state().get_index())
+    if not all(e.EqualTo(Expression(x)) for e, x in zip(estimated, plant_state, strict=True)):
+        raise NativeArmUnsupported("the native engine needs the computed-torque controller to "
+                                   "read the plant's state itself")
+    desired = flat.subsystem_input(controller,
+                                   controller.get_input_port_desired_state().get_index())
+    reference = flat.subsystem_input(
+        controller, controller.get_input_port_desired_acceleration().get_index())
+    kp, kd = loop.kp, loop.kd
+    return [reference[i] + kp[i] * (desired[i] - plant_state[i])
+            + kd[i] * (desired[n + i] - plant_state[n + i]) for i in range(n)]
+
+
 class NativeArmLoop:
     """An ArmLoop's equations — controllers, references, metrics and the
     plant — as compiled C, with what it logs at every step.
@@ -225,7 +263,21 @@ class NativeArmLoop:
                                        "this loop's references switch at "
                                        + ", ".join(f"{p:g}" for p in periods) + " s")
         tree, bodies = plant_parameters(plant)
-        flat, plant_state = arm_equations(loop, plant)
+        controller = _computed_torque_controller(loop)
+        torques, substitutes = [], {}
+        if controller is not None:   # its output as Variables, computed in C
+            torques = [Variable(f"ct_tau{i}") for i in range(plant.num_velocities())]
+            outputs = [None] * controller.num_output_ports()
+            outputs[controller.get_output_port_generalized_force().get_index()] = \
+                [Expression(v) for v in torques]
+            substitutes[controller] = outputs
+        flat, plant_state = arm_equations(loop, plant, substitutes)
+        computed_torque = None
+        if controller is not None:
+            control_tree = self._control_model(loop, controller, flat, plant_state, bodies)
+            tree = np.concatenate([tree, control_tree])
+            computed_torque = (torques, _commanded_accelerations(loop, controller, flat,
+                                                                 plant_state))
         u = list(flat.output("actuation"))
         nx_plant = len(plant_state)
         qdot = [Expression(x) for x in plant_state[plant.num_positions():]]
@@ -240,7 +292,8 @@ class NativeArmLoop:
                     *[bounded(d) for d in flat.dynamics]]
         source, constants = equations_source(
             flat.time, [*plant_state, *flat.state], dynamics, signals,
-            np.concatenate(reported), plant=(bodies, len(qdot)))
+            np.concatenate(reported), plant=(bodies, len(qdot)),
+            computed_torque=computed_torque)
         self.parameters = np.concatenate([constants, tree])
         self.library = library(source)
         self.parameters.setflags(write=False)
@@ -255,7 +308,20 @@ class NativeArmLoop:
         self.switch_times = tuple(sorted({t for s in sources for t in s.profile.switch_times}))
         self.flat, self.loop, self.plant = flat, loop, plant
         self._nx_plant = nx_plant
+        self._controlled = controller is not None
         self.check_plant()
+
+    @staticmethod
+    def _control_model(loop, controller, flat, plant_state, bodies) -> np.ndarray:
+        """The tree parameters of the controller's own plant (the same size as
+        the loop's)."""
+        control_plant = controller.get_multibody_plant_for_control()
+        control_tree, control_bodies = plant_parameters(control_plant)
+        if control_bodies != bodies or \
+                control_plant.num_velocities() != loop.plant.num_velocities():
+            raise NativeArmUnsupported("the native engine needs the computed-torque "
+                                       "controller's model the size of the plant")
+        return control_tree
 
     def initial_state(self, loop_context=None) -> np.ndarray:
         """[q; v; z] from ``loop_context`` (a context of the loop), by default
@@ -310,11 +376,41 @@ class NativeArmLoop:
             expected = derivatives.CopyToVector()
             difference = np.max(np.abs(xdot[:n] - expected) / (1 + np.abs(expected)))
             worst = max(worst, float(difference)) if np.isfinite(difference) else np.inf
+        if self._controlled:
+            difference = self._controller_difference(rng, samples)
+            if not difference <= PLANT_CHECK_TOLERANCE:
+                raise NativeArmUnsupported(
+                    f"the native engine's computed-torque controller on "
+                    f"'{self.loop.model.name}' commands an actuation that differs from the "
+                    f"Diagram's by {difference:.3g} (relative) at a check state; use the "
+                    "diagram engine")
         if not worst <= PLANT_CHECK_TOLERANCE:
             raise NativeArmUnsupported(
                 f"the native engine's equations of '{self.loop.model.name}' differ from the "
                 f"MultibodyPlant's by {worst:.3g} (relative) at a check state: the plant has "
                 "something they do not model; use the compiled engine")
+
+    def _controller_difference(self, rng, samples: int) -> float:
+        """The largest relative difference between the actuation the compiled
+        computed-torque controller commands and the loop Diagram's, at random
+        times and plant states."""
+        loop, n = self.loop, self._nx_plant
+        context = loop.CreateDefaultContext()
+        plant_context = loop.plant.GetMyMutableContextFromRoot(context)
+        port = loop.GetOutputPort("actuation")
+        x = self.initial_state()
+        worst = 0.0
+        for _ in range(samples):
+            x[:n] = rng.uniform(-1.0, 1.0, n)
+            time = float(rng.uniform(0, loop.reference.duration))
+            _, y = self.evaluate(time, x)
+            context.SetTime(time)
+            loop.plant.SetPositionsAndVelocities(plant_context, x[:n])
+            expected = port.Eval(context)
+            difference = np.max(np.abs(y[self._rows["actuation"]] - expected) /
+                                (1 + np.abs(expected)))
+            worst = max(worst, float(difference)) if np.isfinite(difference) else np.inf
+        return worst
 
     def values(self, context, names) -> dict[str, np.ndarray]:
         """The loop's output ports ``names`` (of :data:`REPORTED`) at the time

@@ -135,14 +135,15 @@ static void cross_force(const double* v, const double* f, double* out) {
   cross3(v, f + 3, out + 3);
 }
 
-/* b (NV, in: applied generalized forces) <- v̇. */
-static void plant_dynamics(const double* restrict pp, const double* restrict q,
-                           const double* restrict v, double* restrict b) {
-  double R[NB][9], r[NB][3], S[NB][6], vel[NB][6], acc[NB][6], f[NB][6];
-  inertia_t Ic[NB];
-  double H[NV * NV], c[NV];
+/* The recursive Newton–Euler algorithm: c = M(q) a + C(q, v) v − τg(q) (a = NULL: zero
+   accelerations), leaving each body's joint transform (R, r), motion subspace S and
+   composite spatial inertia Ic for the composite-rigid-body algorithm. */
+static void newton_euler(const double* restrict pp, const double* restrict q,
+                         const double* restrict v, const double* restrict a,
+                         double R[NB][9], double r[NB][3], double S[NB][6],
+                         inertia_t Ic[NB], double* restrict c) {
+  double vel[NB][6], acc[NB][6], f[NB][6];
   const double* gravity = pp + NB * BODY_SIZE;
-  const double* reflected = gravity + 3;
   for (int i = 0; i < NB; ++i) {
     const double* body = pp + i * BODY_SIZE;
     const int parent = (int)body[0], type = (int)body[1], dof = (int)body[2];
@@ -171,6 +172,8 @@ static void plant_dynamics(const double* restrict pp, const double* restrict q,
       for (int k = 0; k < 6; ++k) vel[i][k] += sq[k];
       cross_motion(vel[i], sq, vxs);
       for (int k = 0; k < 6; ++k) acc[i][k] += vxs[k];
+      if (a != 0)
+        for (int k = 0; k < 6; ++k) acc[i][k] += S[i][k] * a[dof];
     }
     const double* in = body + 18;
     for (int k = 0; k < 9; ++k) {
@@ -199,6 +202,28 @@ static void plant_dynamics(const double* restrict pp, const double* restrict q,
       add_inertia_to_parent(R[i], r[i], &Ic[i], &Ic[parent]);
     }
   }
+}
+
+/* τ = M(q) a + C(q, v) v − τg(q), the reflected rotor inertia included: the
+   inverse dynamics of a computed-torque controller's model. */
+static void inverse_dynamics(const double* restrict pp, const double* restrict q,
+                             const double* restrict v, const double* restrict a,
+                             double* restrict tau) {
+  double R[NB][9], r[NB][3], S[NB][6];
+  inertia_t Ic[NB];
+  const double* reflected = pp + NB * BODY_SIZE + 3;
+  newton_euler(pp, q, v, a, R, r, S, Ic, tau);
+  for (int k = 0; k < NV; ++k) tau[k] += reflected[k] * a[k];
+}
+
+/* b (NV, in: applied generalized forces) <- v̇. */
+static void plant_dynamics(const double* restrict pp, const double* restrict q,
+                           const double* restrict v, double* restrict b) {
+  double R[NB][9], r[NB][3], S[NB][6];
+  inertia_t Ic[NB];
+  double H[NV * NV], c[NV];
+  const double* reflected = pp + NB * BODY_SIZE + 3;
+  newton_euler(pp, q, v, 0, R, r, S, Ic, c);
   for (int k = 0; k < NV * NV; ++k) H[k] = 0.0;
   for (int i = 0; i < NB; ++i) {
     const double* body = pp + i * BODY_SIZE;

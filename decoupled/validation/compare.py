@@ -137,10 +137,10 @@ class ValidationOptions:
         max_steps: integrator step budget of each multibody run.
         max_wall_time: wall-time budget of each multibody run (s).
         check_samples: configurations of the decoupling check.
-        engine: what runs the per-actuator loops and their predictions:
-            "auto" (default), "native", "compiled" or "diagram" (see
-            :mod:`decoupled.engines`); the computed-torque baseline always
-            runs as a Diagram.
+        engine: what runs the loops and the predictions: "auto" (default),
+            "native", "compiled" or "diagram" (see :mod:`decoupled.engines`);
+            with "compiled" the computed-torque baseline runs as a Diagram
+            (compiled, its controller's plant becomes huge expressions).
     """
 
     controller: Any = "lqr"
@@ -578,7 +578,8 @@ def _computed_torque(original, gains, reference: ArmReference, inertias, frictio
                               kp=kp, kd=kd, friction=friction,
                               torque_scales=reference.torque_scales(inertias),
                               enforce_effort_limits=options.enforce_effort_limits)
-    run = _simulate_or_record(loop, reference, horizon, config, options)
+    engine = "diagram" if options.engine == "compiled" else options.engine
+    run = _simulate_or_record(loop, reference, horizon, config, options, engine=engine)
     if not options.timing:
         return run, kp, kd, None
 

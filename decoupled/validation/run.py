@@ -162,12 +162,12 @@ def simulate_arm(*, loop, horizon: float | None = None,
             saturated or nearly unstable loop can make error control take
             tiny steps for minutes).
         max_wall_time: wall-time budget of the run (s).
-        engine: "auto", "native", "compiled" or "diagram" (see
-            :func:`decoupled.engines.run_arm_loop`). Default: auto for an
-            ArmLoop, diagram for the computed-torque loop (its controller's
-            MultibodyPlant compiles to inverse-dynamics expressions so large
-            that the Diagram is faster). ``parameters["engine"]`` names the
-            engine that ran.
+        engine: "auto" (default), "native", "compiled" or "diagram" (see
+            :func:`decoupled.engines.run_arm_loop`); ``parameters["engine"]``
+            names the engine that ran. The computed-torque loop's controller
+            runs natively too (its model's inverse dynamics in C); on the
+            compiled engine its MultibodyPlant becomes inverse-dynamics
+            expressions so large that the Diagram is faster.
 
     Raises:
         InputError: on a non-positive horizon.
@@ -183,9 +183,7 @@ def simulate_arm(*, loop, horizon: float | None = None,
     config = config or default_simulator_config()
 
     if engine is None:
-        from decoupled.validation.arm_loop import ArmLoop  # (arm_loop imports this module)
-
-        engine = "auto" if isinstance(loop, ArmLoop) else "diagram"
+        engine = "auto"
     try:
         run = run_arm_loop(loop, engine=engine, horizon=horizon, config=config,
                            max_steps=max_steps, max_wall_time=max_wall_time,
