@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import gc
 import multiprocessing
 import os
 import time
@@ -293,6 +294,9 @@ def run_all(tasks: list[Task], out_dir: Path, *, workers: int, progress=None) ->
         pool = None
     else:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        # The parent's objects out of the collector's sight: forked workers then do not
+        # write to (and so copy) its pages when they collect (see gc.freeze).
+        gc.freeze()
         pool = multiprocessing.get_context(method).Pool(workers, initializer=_quiet_worker)
         outcomes = pool.imap_unordered(_run_in_worker, jobs)
     try:
@@ -304,6 +308,7 @@ def run_all(tasks: list[Task], out_dir: Path, *, workers: int, progress=None) ->
         if pool is not None:
             pool.terminate()
             pool.join()
+            gc.unfreeze()
             if len(results) < len(tasks):  # stopped: workers terminated mid-write
                 remove_partial_files(out_dir)  # leave their temporary files
     return results
