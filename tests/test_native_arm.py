@@ -111,8 +111,9 @@ def test_the_compiled_forward_dynamics_are_the_plants():
         assert np.allclose(xdot[:n], expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
 
 
-def _urdf_with(tmp_path, joint_extra="", actuator_extra=""):
-    text = URDF.read_text().replace("<robot ", '<robot xmlns:drake="http://drake.mit.edu" ', 1)
+def _urdf_with(tmp_path, joint_extra="", actuator_extra="", source=URDF):
+    text = source.read_text().replace("<robot ", '<robot xmlns:drake="http://drake.mit.edu" ',
+                                      1)
     text = re.sub(r"(<limit [^>]*/>)", r"\1" + joint_extra, text)
     text = text.replace("<mechanicalReduction>1</mechanicalReduction>",
                         "<mechanicalReduction>1</mechanicalReduction>" + actuator_extra)
@@ -420,6 +421,18 @@ def test_sweep_rows_say_which_engine_simulated_them():
     (record,) = arm_sweep.run_rows([row], robot="2r")
     assert record["status"] == "ok"
     assert (record["engine"], record["simulation_engine"]) == ("arm", "native")
+
+
+def test_computed_torque_with_joint_damping_runs_natively(tmp_path):
+    # Drake's InverseDynamicsController adds its model's damping D v (review finding).
+    urdf = _urdf_with(tmp_path, joint_extra='<dynamics damping="0.05"/>',
+                      source=URDF.with_name("2r_coupled.urdf"))
+    native = simulate_arm(loop=_computed_torque_loop(urdf, "2r"))
+    diagram = simulate_arm(loop=_computed_torque_loop(urdf, "2r"), engine="diagram")
+    assert native.parameters["engine"] == "native" and "engine_note" not in native.parameters
+    assert native.steps == diagram.steps
+    for a, b in zip(diagram.joints, native.joints, strict=True):
+        assert b.joule == pytest.approx(a.joule, rel=1e-9)
 
 
 def _computed_torque_loop(model, gains):

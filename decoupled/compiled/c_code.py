@@ -283,7 +283,7 @@ def _translated(texts, sizes, names: dict[str, str], states: int,
     if plant is not None:   # the plant's parameters after every other
         head = (f"#define NB {bodies}\n#define NV {velocities}\n#define NM NV\n{_SOLVE}"
                 f"{_plant_text()}#define PLANT_P (p + {len(translate.constants)})\n"
-                "#define CONTROL_P (PLANT_P + NB * BODY_SIZE + 3 + NV)\n")
+                "#define CONTROL_P (PLANT_P + NB * BODY_SIZE + 3 + 2 * NV)\n")
         wrappers = _CONTROLLED if controlled else _PLANT
         derivatives += wrappers["derivatives"]
         both += wrappers["both"]

@@ -16,7 +16,8 @@
  * bounded to ±1e300 (NaN: 1e300) as every derivative of a compiled loop is.
  *
  * The plant's parameters (BODY_SIZE numbers per body, then the gravity vector in the
- * world frame and NV reflected inertias):
+ * world frame, NV reflected inertias and NV joint damping coefficients; the loop applies
+ * the plant's damping itself, inverse_dynamics() the controller model's):
  *   parent (−1: the world), type (0 weld, 1 revolute, 2 prismatic), dof (its index in
  *   v), axis[3] (in M), R[9] (row-major) and r[3]: M's orientation and origin in the
  *   parent's M frame (the world frame for the world) at q = 0, and the body's 6×6
@@ -204,16 +205,18 @@ static void newton_euler(const double* restrict pp, const double* restrict q,
   }
 }
 
-/* τ = M(q) a + C(q, v) v − τg(q), the reflected rotor inertia included: the
-   inverse dynamics of a computed-torque controller's model. */
+/* τ = M(q) a + C(q, v) v − τg(q) + D v, the reflected rotor inertia in M: the
+   inverse dynamics of a computed-torque controller's model (Drake's
+   InverseDynamicsController adds its model's joint damping D v). */
 static void inverse_dynamics(const double* restrict pp, const double* restrict q,
                              const double* restrict v, const double* restrict a,
                              double* restrict tau) {
   double R[NB][9], r[NB][3], S[NB][6];
   inertia_t Ic[NB];
   const double* reflected = pp + NB * BODY_SIZE + 3;
+  const double* damping = reflected + NV;
   newton_euler(pp, q, v, a, R, r, S, Ic, tau);
-  for (int k = 0; k < NV; ++k) tau[k] += reflected[k] * a[k];
+  for (int k = 0; k < NV; ++k) tau[k] += reflected[k] * a[k] + damping[k] * v[k];
 }
 
 /* b (NV, in: applied generalized forces) <- v̇. */

@@ -297,7 +297,11 @@ def run_all(tasks: list[Task], out_dir: Path, *, workers: int, progress=None) ->
         # The parent's objects out of the collector's sight: forked workers then do not
         # write to (and so copy) its pages when they collect (see gc.freeze).
         gc.freeze()
-        pool = multiprocessing.get_context(method).Pool(workers, initializer=_quiet_worker)
+        try:
+            pool = multiprocessing.get_context(method).Pool(workers, initializer=_quiet_worker)
+        except BaseException:
+            gc.unfreeze()
+            raise
         outcomes = pool.imap_unordered(_run_in_worker, jobs)
     try:
         for key, seconds, payload in outcomes:
@@ -306,9 +310,11 @@ def run_all(tasks: list[Task], out_dir: Path, *, workers: int, progress=None) ->
                 progress(len(results), len(tasks), by_key[key], seconds)
     finally:
         if pool is not None:
-            pool.terminate()
-            pool.join()
-            gc.unfreeze()
+            try:
+                pool.terminate()
+                pool.join()
+            finally:
+                gc.unfreeze()
             if len(results) < len(tasks):  # stopped: workers terminated mid-write
                 remove_partial_files(out_dir)  # leave their temporary files
     return results
