@@ -302,10 +302,11 @@ def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
     # auto's other engine: the Diagram for a computed-torque loop, whose controller's
     # plant compiles to inverse-dynamics expressions too large to be worth it.
     fallback = "diagram" if _has_inverse_dynamics(loop) else "compiled"
-    if engine == "auto" and resolved == "compiled":
-        resolved = fallback
     kwargs = dict(horizon=horizon, config=config, max_steps=max_steps,
                   max_wall_time=max_wall_time, what=what)
+    if engine == "auto" and resolved == "compiled":
+        return dataclasses.replace(_ARM_ENGINES[fallback](loop, **kwargs),
+                                   engine_note=_not_native(config))
     if resolved == "native":
         from decoupled.compiled.c_build import BuildError
         from decoupled.compiled.native_arm import NativeArmLoop, NativeArmUnsupported
@@ -323,6 +324,15 @@ def run_arm_loop(loop, *, engine: str = "auto", horizon: float,
             return dataclasses.replace(run(loop, **kwargs), engine_note=str(e))
         return _run_arm_native(native, **kwargs)
     return _ARM_ENGINES[resolved](loop, **kwargs)
+
+
+def _not_native(config) -> str:
+    """Why check_engine resolved "auto" to another engine than native."""
+    from decoupled.compiled import c_build, native
+
+    if not c_build.compiler_available():
+        return "no C compiler for the native engine (install gcc or set CC)"
+    return native.unsupported(config) or "the native engine cannot run this configuration"
 
 
 def _has_inverse_dynamics(loop) -> bool:

@@ -482,3 +482,5 @@ def test_without_a_compiler_computed_torque_runs_on_its_diagram(monkeypatch):
     monkeypatch.setenv("CC", "/nonexistent/cc")
     result = simulate_arm(loop=_computed_torque_loop("2r_coupled", "2r"))
     assert result.parameters["engine"] == "diagram"
+    assert result.parameters["engine_note"] == ("no C compiler for the native engine (install "
+                                                "gcc or set CC)")
