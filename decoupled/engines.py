@@ -19,8 +19,8 @@ All return a :class:`LoopRun`; all advance through
 :func:`run_arm_loop` does the same for an arm's per-actuator loop, returning an
 :class:`ArmRun`: compiled, :class:`decoupled.compiled.CompiledArmLoop` (the
 ``MultibodyPlant`` and one C++ system for everything else); native,
-:class:`decoupled.compiled.native_arm.NativeArmLoop` (the plant's equations of
-motion, taken from the plant on symbolic scalars, compiled with the rest).
+:class:`decoupled.compiled.native_arm.NativeArmLoop` (the plant's rigid-body
+dynamics, read from the plant's tree, compiled with the rest).
 """
 
 from __future__ import annotations
@@ -373,8 +373,7 @@ def _run_arm_compiled(loop, *, horizon, config, max_steps, max_wall_time, what) 
                         max_wall_time=max_wall_time, what=what,
                         check=DivergenceBound(loop.reference.profiles,
                                               _compiled_errors(compiled, "actuator_state")))
-    return _flat_arm_run(loop, compiled.signals(context),
-                         compiled.values(context, ("ise", "joule", "tracking_error")),
+    return _flat_arm_run(loop, compiled.signals(context), compiled.values(context, _METRICS),
                          max_torque=compiled.max_torque(context), wall_time=wall_time,
                          engine="compiled", statistics=_statistics(simulator))
 
@@ -389,8 +388,7 @@ def _run_arm_native(native, *, horizon, config, max_steps, max_wall_time, what) 
                         check=DivergenceBound(loop.reference.profiles,
                                               _compiled_errors(native, "actuator_state")))
     return _flat_arm_run(loop, native.signals(simulator),
-                         native.values(simulator.get_context(), ("ise", "joule",
-                                                                 "tracking_error")),
+                         native.values(simulator.get_context(), _METRICS),
                          max_torque=native.max_torque(simulator), wall_time=wall_time,
                          engine="native", statistics=_statistics(simulator))
 

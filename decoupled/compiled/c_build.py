@@ -32,12 +32,11 @@ FLAGS = ("-O2", "-std=c99", "-fPIC", "-shared", "-ffp-contract=off", "-fno-math-
 differently from Drake's arithmetic; ``-fno-math-errno``: the math functions
 are pure (no errno), so repeated calls are computed once."""
 
-_INTEGRATOR = pathlib.Path(__file__).with_name("native_integrator.c")
-
-
 @functools.cache
-def _integrator_text() -> str:
-    return _INTEGRATOR.read_text()
+def shipped_source(name: str) -> str:
+    """The text of the C file ``name`` shipped beside this module (the
+    integrator, the rigid-body dynamics)."""
+    return pathlib.Path(__file__).with_name(name).read_text()
 
 
 def cache_dir() -> pathlib.Path:
@@ -98,7 +97,7 @@ def library(source: str) -> ctypes.CDLL:
     """``source`` with the integrator, compiled (once per machine) and loaded."""
     # The integrator's text itself, not an #include of its path: the library's
     # name then depends on what is compiled, not on where the package lives.
-    full = source + "\n" + _integrator_text()
+    full = source + "\n" + shipped_source("native_integrator.c")
     cc = compiler()
     key = hashlib.sha256("\0".join([full, cc, platform.machine(), *FLAGS])
                          .encode()).hexdigest()[:24]

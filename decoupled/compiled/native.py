@@ -211,7 +211,52 @@ class NativeSimulator:
         return self._times[:n], self._log[:n].T
 
 
-class NativeLoop:
+class NativeEquations:
+    """What a loop compiled by the native engine holds: its C library with the
+    (read-only) parameters, the output ports of :attr:`REPORTED` compiled in
+    one buffer, and the number of signals logged at every step; the
+    attributes a :class:`NativeSimulator` reads, besides ``event_period``
+    and ``initial_state()``."""
+
+    REPORTED: tuple[str, ...] = ()
+
+    def _compile(self, source: str, parameters: np.ndarray, reported, num_signals: int):
+        """Loads ``source`` (:func:`decoupled.compiled.c_build.library`) with
+        ``parameters``; ``reported``: the expressions of each port of
+        :attr:`REPORTED`, in the order ``source`` stacks them."""
+        self._slices, start = {}, 0
+        for name, expressions in zip(self.REPORTED, reported, strict=True):
+            self._slices[name] = slice(start, start + len(expressions))
+            start += len(expressions)
+        self._reported_size = start
+        self.library = library(source)
+        self.parameters = parameters
+        self.parameters.setflags(write=False)   # shared by every run of this loop
+        self.parameters_pointer = self.parameters.ctypes.data_as(
+            ctypes.POINTER(ctypes.c_double))
+        self.num_signals = num_signals
+
+    def evaluate(self, time: float, state) -> tuple[np.ndarray, np.ndarray]:
+        """(ẋ, the logged signals) at ``time`` (s) and ``state``, by the compiled code."""
+        pointer = ctypes.POINTER(ctypes.c_double)
+        x = np.ascontiguousarray(state, dtype=float)
+        xdot, y = np.empty(len(x)), np.empty(self.num_signals)
+        self.library.evaluate(self.parameters_pointer, time,
+                              x.ctypes.data_as(pointer), xdot.ctypes.data_as(pointer),
+                              y.ctypes.data_as(pointer))
+        return xdot, y
+
+    def _reported(self, context: _State, names) -> dict[str, np.ndarray]:
+        """Ports ``names`` of :attr:`REPORTED` at the time and state of ``context``."""
+        # A buffer per call: one loop may serve several threads (ctypes releases the GIL).
+        out = np.empty(self._reported_size)
+        self.library.outputs(self.parameters_pointer, context.get_time(),
+                             context.state_pointer,
+                             out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        return {name: out[self._slices[name]] for name in names}
+
+
+class NativeLoop(NativeEquations):
     """The equations of a JointLoop as compiled C, with what it logs.
 
     The same interface as :class:`~decoupled.compiled.joint_loop.CompiledLoop`
@@ -235,43 +280,19 @@ class NativeLoop:
         flat, profile, signals, self.recorded = flat_equations(
             loop, RECORDED if record else ("control",))
         reported = [flat.output(name) for name in self.REPORTED]
-        self._slices, start = {}, 0
-        for name, expressions in zip(self.REPORTED, reported, strict=True):
-            self._slices[name] = slice(start, start + len(expressions))
-            start += len(expressions)
-        source, self.parameters = c_source(flat, signals, np.concatenate(reported))
-        self.library = library(source)
-        self.parameters.setflags(write=False)   # shared by every run of this loop
-        self._reported_size = start
-        self.parameters_pointer = self.parameters.ctypes.data_as(
-            ctypes.POINTER(ctypes.c_double))
+        source, parameters = c_source(flat, signals, np.concatenate(reported))
+        self._compile(source, parameters, reported, len(signals))
         self.flat, self.profile = flat, profile
-        self.num_signals = len(signals)
         self.event_period = profile.switch_times[0]
         self.joint_loop = loop
 
     def initial_state(self) -> np.ndarray:
         return self.flat.initial_state(None)
 
-    def evaluate(self, time: float, state) -> tuple[np.ndarray, np.ndarray]:
-        """(ẋ, the logged signals) at ``time`` (s) and ``state``, by the compiled code."""
-        pointer = ctypes.POINTER(ctypes.c_double)
-        x = np.ascontiguousarray(state, dtype=float)
-        xdot, y = np.empty(len(self.flat.state)), np.empty(self.num_signals)
-        self.library.evaluate(self.parameters_pointer, time,
-                              x.ctypes.data_as(pointer), xdot.ctypes.data_as(pointer),
-                              y.ctypes.data_as(pointer))
-        return xdot, y
-
     def values(self, context: _State, names) -> dict[str, np.ndarray]:
         """The loop's output ports ``names`` at the time and state of ``context``."""
         if all(name in self._slices for name in names):
-            # A buffer per call: one loop may serve several threads (ctypes releases the GIL).
-            out = np.empty(self._reported_size)
-            self.library.outputs(self.parameters_pointer, context.get_time(),
-                                 context.state_pointer,
-                                 out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
-            return {name: out[self._slices[name]] for name in names}
+            return self._reported(context, names)
         env = dict(zip(self.flat.state, context.CopyToVector(), strict=True))
         env[self.flat.time] = context.get_time()
         return self.flat.evaluate_outputs(names, env)
@@ -281,4 +302,5 @@ class NativeLoop:
         return peak_magnitude(times, data[-1], self.profile.switch_times)
 
 
-__all__ = ["ERROR_CONTROLLED", "SCHEMES", "NativeLoop", "NativeSimulator", "unsupported"]
+__all__ = ["ERROR_CONTROLLED", "SCHEMES", "NativeEquations", "NativeLoop", "NativeSimulator",
+           "unsupported"]

@@ -30,7 +30,7 @@ rounding, far below the integration error (tests).
 
 from __future__ import annotations
 
-import ctypes
+import math
 from collections import deque
 
 import numpy as np
@@ -40,9 +40,9 @@ from pydrake.symbolic import max as symbolic_max
 from pydrake.symbolic import min as symbolic_min
 
 from decoupled.compiled.arm_loop import arm_equations, bang_bang_sources
-from decoupled.compiled.c_build import library
 from decoupled.compiled.c_code import equations_source
 from decoupled.compiled.guards import bounded
+from decoupled.compiled.native import NativeEquations
 from decoupled.errors import InputError
 from decoupled.systems.metrics import peak_magnitude
 
@@ -50,15 +50,18 @@ PLANT_CHECK_TOLERANCE = 1e-9
 """Largest difference, relative to 1 + |v̇|, between the compiled forward
 dynamics and the plant's ``CalcTimeDerivatives`` at the check's states."""
 
-BODY_SIZE = 37
-"""Numbers per body in the plant's parameters (see native_plant.c)."""
-
 _JOINT_TYPES = {"weld": 0, "revolute": 1, "prismatic": 2}
 
 
 class NativeArmUnsupported(InputError):
     """The native engine cannot run this arm's loop (``auto`` then runs the
     compiled engine)."""
+
+
+def _relative_difference(actual, expected) -> float:
+    """max |actual − expected| / (1 + |expected|), inf where not finite."""
+    difference = float(np.max(np.abs(actual - expected) / (1 + np.abs(expected))))
+    return difference if math.isfinite(difference) else math.inf
 
 
 def _first_line(error: Exception) -> str:
@@ -241,7 +244,18 @@ def _commanded_accelerations(loop, controller, flat, plant_state) -> list:
             + kd[i] * (desired[n + i] - plant_state[n + i]) for i in range(n)]
 
 
-class NativeArmLoop:
+def _control_tree(controller, plant, bodies: int) -> np.ndarray:
+    """The tree parameters of the controller's own plant (the size of ``plant``,
+    of ``bodies`` bodies)."""
+    control_plant = controller.get_multibody_plant_for_control()
+    control_tree, control_bodies = plant_parameters(control_plant)
+    if control_bodies != bodies or control_plant.num_velocities() != plant.num_velocities():
+        raise NativeArmUnsupported("the native engine needs the computed-torque "
+                                   "controller's model the size of the plant")
+    return control_tree
+
+
+class NativeArmLoop(NativeEquations):
     """An ArmLoop's equations — controllers, references, metrics and the
     plant — as compiled C, with what it logs at every step.
 
@@ -280,8 +294,7 @@ class NativeArmLoop:
         flat, plant_state = arm_equations(loop, plant, substitutes)
         computed_torque = None
         if controller is not None:
-            control_tree = self._control_model(loop, controller, flat, plant_state, bodies)
-            tree = np.concatenate([tree, control_tree])
+            tree = np.concatenate([tree, _control_tree(controller, plant, bodies)])
             computed_torque = (torques, _commanded_accelerations(loop, controller, flat,
                                                                  plant_state))
         u = list(flat.output("actuation"))
@@ -290,63 +303,34 @@ class NativeArmLoop:
         control = list(flat.output("control"))
         signals = [*control, *u, *[Expression(x) for x in plant_state]]
         reported = [flat.output(name) for name in self.REPORTED]
-        self._slices, start = {}, 0
-        for name, expressions in zip(self.REPORTED, reported, strict=True):
-            self._slices[name] = slice(start, start + len(expressions))
-            start += len(expressions)
         dynamics = [*qdot, *applied_forces(plant, plant_state, u),
                     *[bounded(d) for d in flat.dynamics]]
         source, constants = equations_source(
             flat.time, [*plant_state, *flat.state], dynamics, signals,
             np.concatenate(reported), plant=(bodies, len(qdot)),
             computed_torque=computed_torque)
-        self.parameters = np.concatenate([constants, tree])
-        self.library = library(source)
-        self.parameters.setflags(write=False)
-        self.parameters_pointer = self.parameters.ctypes.data_as(
-            ctypes.POINTER(ctypes.c_double))
-        self._reported_size = start
+        self._compile(source, np.concatenate([constants, tree]), reported, len(signals))
         self._rows = {"control": slice(0, len(control)),
                       "actuation": slice(len(control), len(control) + len(u)),
                       "plant_state": slice(len(control) + len(u), len(signals))}
-        self.num_signals = len(signals)
         self.event_period = periods[0] if periods else 0.0
         self.switch_times = tuple(sorted({t for s in sources for t in s.profile.switch_times}))
         self.flat, self.loop, self.plant = flat, loop, plant
         self._nx_plant = nx_plant
         self._controlled = controller is not None
+        loop_context = loop.CreateDefaultContext()
+        loop.set_initial_state(loop_context)
+        self._initial_state = self.initial_state(loop_context)
         self.check_plant()
-
-    @staticmethod
-    def _control_model(loop, controller, flat, plant_state, bodies) -> np.ndarray:
-        """The tree parameters of the controller's own plant (the same size as
-        the loop's)."""
-        control_plant = controller.get_multibody_plant_for_control()
-        control_tree, control_bodies = plant_parameters(control_plant)
-        if control_bodies != bodies or \
-                control_plant.num_velocities() != loop.plant.num_velocities():
-            raise NativeArmUnsupported("the native engine needs the computed-torque "
-                                       "controller's model the size of the plant")
-        return control_tree
 
     def initial_state(self, loop_context=None) -> np.ndarray:
         """[q; v; z] from ``loop_context`` (a context of the loop), by default
         the loop's own initial state (its ``set_initial_state``)."""
         if loop_context is None:
-            loop_context = self.loop.CreateDefaultContext()
-            self.loop.set_initial_state(loop_context)
+            return self._initial_state.copy()
         plant_context = self.plant.GetMyContextFromRoot(loop_context)
         return np.concatenate([self.plant.GetPositionsAndVelocities(plant_context),
                                self.flat.initial_state(loop_context)])
-
-    def evaluate(self, time: float, state) -> tuple[np.ndarray, np.ndarray]:
-        """(ẋ, the logged signals [τφ; u; q; v]) at ``time`` (s) and ``state``."""
-        pointer = ctypes.POINTER(ctypes.c_double)
-        x = np.ascontiguousarray(state, dtype=float)
-        xdot, y = np.empty(len(x)), np.empty(self.num_signals)
-        self.library.evaluate(self.parameters_pointer, time, x.ctypes.data_as(pointer),
-                              xdot.ctypes.data_as(pointer), y.ctypes.data_as(pointer))
-        return xdot, y
 
     def check_plant(self, plant=None, *, samples: int = 4, seed: int = 0) -> None:
         """Compares the compiled v̇ with ``plant``'s ``CalcTimeDerivatives``
@@ -379,9 +363,7 @@ class NativeArmLoop:
                 raise NativeArmUnsupported(
                     f"the native engine cannot check its equations of '{self.loop.model.name}':"
                     f" the MultibodyPlant's own dynamics fail ({_first_line(e)})") from None
-            expected = derivatives.CopyToVector()
-            difference = np.max(np.abs(xdot[:n] - expected) / (1 + np.abs(expected)))
-            worst = max(worst, float(difference)) if np.isfinite(difference) else np.inf
+            worst = max(worst, _relative_difference(xdot[:n], derivatives.CopyToVector()))
         if self._controlled:
             difference = self._controller_difference(rng, samples)
             if not difference <= PLANT_CHECK_TOLERANCE:
@@ -412,10 +394,8 @@ class NativeArmLoop:
             _, y = self.evaluate(time, x)
             context.SetTime(time)
             loop.plant.SetPositionsAndVelocities(plant_context, x[:n])
-            expected = port.Eval(context)
-            difference = np.max(np.abs(y[self._rows["actuation"]] - expected) /
-                                (1 + np.abs(expected)))
-            worst = max(worst, float(difference)) if np.isfinite(difference) else np.inf
+            worst = max(worst, _relative_difference(y[self._rows["actuation"]],
+                                                    port.Eval(context)))
         return worst
 
     def values(self, context, names) -> dict[str, np.ndarray]:
@@ -425,11 +405,7 @@ class NativeArmLoop:
         if unknown:
             raise InputError(f"the native arm loop reports {', '.join(self.REPORTED)}, "
                              f"not {', '.join(unknown)}")
-        out = np.empty(self._reported_size)
-        self.library.outputs(self.parameters_pointer, context.get_time(),
-                             context.state_pointer,
-                             out.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
-        return {name: out[self._slices[name]] for name in names}
+        return self._reported(context, names)
 
     def signals(self, simulator) -> dict[str, np.ndarray]:
         """At every step so far: "time" (s), "control" (τφ, N·m), "actuation"

@@ -1,7 +1,6 @@
 /* An arm's rigid-body dynamics for decoupled's native engine
  * (decoupled/compiled/native_arm.py), inlined in a generated loop's code after
- *   NB, NV       the bodies (other than the world) and the generalized velocities,
- *   NM           = NV, and solve_spd(m, b): b <- m^-1 b by Cholesky.
+ *   NB, NV       the bodies (other than the world) and the generalized velocities.
  *
  * The bodies form a tree, in topological order, each on a joint with at most one
  * degree of freedom (weld, revolute or prismatic) to its parent; q and v have NV
@@ -13,20 +12,52 @@
  *   M(q): the composite-rigid-body algorithm (RBDA table 6.2), plus each joint's
  *       reflected rotor inertia on the diagonal;
  * and plant_dynamics() turns the applied generalized forces b into v̇ = M⁻¹ (b − c),
- * bounded to ±1e300 (NaN: 1e300) as every derivative of a compiled loop is.
+ * bounded to ±1e300 (NaN: 1e300) as every derivative of a compiled loop is;
+ * inverse_dynamics() gives a computed-torque controller's τ for its own model.
  *
- * The plant's parameters (BODY_SIZE numbers per body, then the gravity vector in the
- * world frame, NV reflected inertias and NV joint damping coefficients; the loop applies
- * the plant's damping itself, inverse_dynamics() the controller model's):
+ * A tree's parameters (TREE_SIZE numbers: BODY_SIZE per body, then the gravity vector
+ * in the world frame, NV reflected inertias and NV joint damping coefficients; the loop
+ * applies the plant's damping itself, inverse_dynamics() the controller model's):
  *   parent (−1: the world), type (0 weld, 1 revolute, 2 prismatic), dof (its index in
  *   v), axis[3] (in M), R[9] (row-major) and r[3]: M's orientation and origin in the
- *   parent's M frame (the world frame for the world) at q = 0, and the body's 6×6
- *   spatial inertia about M's origin, expressed in M (row-major).
+ *   parent's M frame (the world frame for the world) at q = 0, and the body's spatial
+ *   inertia about M's origin, expressed in M, [A B; Bᵀ m·1]: A[9], B[9] (row-major), m.
  * All of it is checked against the MultibodyPlant's own CalcTimeDerivatives when a
  * loop is built.
+ *
+ * A Plücker transform from a parent frame P to a child frame C at orientation R and
+ * origin r in P is kept as (R, r): motion vectors go to C as [Rᵀω; Rᵀ(v − r × ω)],
+ * forces back to P as [R n + r × (R f); R f], and a spatial inertia back to P as
+ *   A' − B'[r]× + [r]×B'ᵀ − m[r]×[r]×,  B' + m[r]×,  m   (A' = R A Rᵀ, B' = R B Rᵀ).
  */
 
-enum { BODY_SIZE = 37 };
+enum { BODY_SIZE = 37, TREE_SIZE = NB * BODY_SIZE + 3 + 2 * NV };
+
+/* m y = b in place (m: NV × NV, symmetric positive definite) by Cholesky, m = L Lᵀ;
+   a matrix that is not positive definite gives NaN, which the integrator rejects. */
+static void solve_spd(double* restrict m, double* restrict b) {
+  for (int j = 0; j < NV; ++j) {
+    double d = m[j * NV + j];
+    for (int k = 0; k < j; ++k) d -= m[j * NV + k] * m[j * NV + k];
+    d = d > 0 ? sqrt(d) : NAN;
+    m[j * NV + j] = d;
+    for (int i = j + 1; i < NV; ++i) {
+      double s = m[i * NV + j];
+      for (int k = 0; k < j; ++k) s -= m[i * NV + k] * m[j * NV + k];
+      m[i * NV + j] = s / d;
+    }
+  }
+  for (int i = 0; i < NV; ++i) {
+    double s = b[i];
+    for (int k = 0; k < i; ++k) s -= m[i * NV + k] * b[k];
+    b[i] = s / m[i * NV + i];
+  }
+  for (int i = NV - 1; i >= 0; --i) {
+    double s = b[i];
+    for (int k = i + 1; k < NV; ++k) s -= m[k * NV + i] * b[k];
+    b[i] = s / m[i * NV + i];
+  }
+}
 
 typedef struct { double A[9], B[9], m; } inertia_t;
 

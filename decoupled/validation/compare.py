@@ -553,7 +553,7 @@ def _timing_inputs(reference: ArmReference):
 
 
 def _simulate_or_record(loop, reference: ArmReference, horizon, config,
-                        options: ValidationOptions, *, engine: str | None = None,
+                        options: ValidationOptions, *, engine: str = "auto",
                         raise_failure: bool = False):
     """The arm loop's run, or (unless ``raise_failure``) a failed ArmResult
     that records why it failed."""

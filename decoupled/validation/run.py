@@ -149,7 +149,7 @@ def simulate_arm(*, loop, horizon: float | None = None,
                  config: SimulatorConfig | None = None,
                  max_steps: int = DEFAULT_MAX_STEPS,
                  max_wall_time: float = DEFAULT_MAX_WALL_TIME,
-                 engine: str | None = None) -> ArmResult:
+                 engine: str = "auto") -> ArmResult:
     """Runs ``loop`` from rest at its reference's φ0 over [0, horizon].
 
     Args:
@@ -182,8 +182,6 @@ def simulate_arm(*, loop, horizon: float | None = None,
         raise InputError(f"horizon must be positive, got {horizon} s")
     config = config or default_simulator_config()
 
-    if engine is None:
-        engine = "auto"
     try:
         run = run_arm_loop(loop, engine=engine, horizon=horizon, config=config,
                            max_steps=max_steps, max_wall_time=max_wall_time,
