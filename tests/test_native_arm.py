@@ -19,6 +19,7 @@ from decoupled.compiled.native_arm import NativeArmLoop, NativeArmUnsupported, p
 from decoupled.controllers import CONTROLLERS
 from decoupled.engines import run_arm_loop
 from decoupled.errors import InputError
+from decoupled.models.loading import resolve_path
 from decoupled.scenarios import arm
 from decoupled.simulation import default_simulator_config
 from decoupled.validation import ValidationOptions, build_decoupled_loop, simulate_arm, validate
@@ -27,7 +28,7 @@ pytestmark = pytest.mark.skipif(not c_build.compiler_available(),
                                 reason="no C compiler (cc or $CC) for the native engine")
 
 SHORT = 0.3  # s: a quick motion (the bang-bang's tf), switches at 0.15 s
-URDF = pytest.importorskip("decoupled.models.loading").resolve_path("2r_decoupled")
+URDF = resolve_path("2r_decoupled")
 
 
 def loop_of(model, controller="lqr", friction=None, gains="2r", duration=SHORT, **kwargs):
