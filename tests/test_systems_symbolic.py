@@ -5,14 +5,21 @@ numbers (the symbolic one through ``Expression.Evaluate``); they must agree,
 including at the nonsmooth points (zero velocity, zero error).
 """
 
+import inspect
 import math
+import sys
 
 import numpy as np
 import pytest
+from pydrake.common import cpp_template
 from pydrake.symbolic import Expression, Variable
+from pydrake.systems import scalar_conversion
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from decoupled.systems.friction import StribeckFriction, StribeckParameters
 from decoupled.systems.mrac import MracController, MracParameters
+from decoupled.systems.scalar import SCALARS, default_instantiation
 from decoupled.systems.twisting import TwistingController, TwistingParameters
 
 
@@ -93,3 +100,47 @@ def test_mrac_symbolic_matches_float(estimate):
     assert not converted.HasDirectFeedthrough(0, 1) and not system.HasDirectFeedthrough(0, 1)
     assert converted.initial_estimate == 0.4
     assert math.isfinite(expected_rate)
+
+
+def _probe_template(name):
+    """A fresh one-input TemplateSystem on SCALARS, defined in this module."""
+    @TemplateSystem.define(name, T_list=SCALARS, scope=sys.modules[__name__])
+    def template(T):
+        class Impl(LeafSystem_[T]):
+            def _construct(self, converter=None):
+                LeafSystem_[T].__init__(self, converter)
+                self.DeclareVectorInputPort("u", 1)
+
+            def _construct_copy(self, other, converter=None):
+                Impl._construct(self, converter=converter)
+        return Impl
+    return template
+
+
+def test_default_instantiation_matches_pydrakes_without_inspecting_the_stack(monkeypatch):
+    by_pydrake = _probe_template("ProbeA_")[None]
+    original = cpp_template._get_module_from_stack
+
+    def no_stack(*args, **kwargs):
+        raise AssertionError("inspect.stack() called")
+    monkeypatch.setattr(inspect, "stack", no_stack)
+    ours = default_instantiation(_probe_template("ProbeB_"))
+    assert cpp_template._get_module_from_stack is original
+    for method in ("ToScalarType", "ToScalarTypeMaybe"):
+        assert getattr(ours, method)._scope is getattr(by_pydrake, method)._scope \
+            is scalar_conversion
+    monkeypatch.undo()
+    converted = ours().ToSymbolic()
+    assert type(converted).__name__.startswith("ProbeB_")
+
+
+def test_default_instantiation_restores_pydrake_after_an_error():
+    @TemplateSystem.define("Broken_", T_list=SCALARS, scope=sys.modules[__name__])
+    def broken(T):
+        class Impl(LeafSystem_[T]):  # no _construct: pydrake refuses it
+            pass
+        return Impl
+    original = cpp_template._get_module_from_stack
+    with pytest.raises(RuntimeError, match="does not define `_construct`"):
+        default_instantiation(broken)
+    assert cpp_template._get_module_from_stack is original

@@ -21,7 +21,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from decoupled.errors import InputError, SimulationError
-from decoupled.systems.scalar import SCALARS, with_sign_of
+from decoupled.systems.scalar import SCALARS, default_instantiation, with_sign_of
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,4 +137,4 @@ def _symbolic_torque(p: StribeckParameters, v: Expression) -> Expression:
 
 
 #: The friction system on floats (the default instantiation).
-StribeckFriction = StribeckFriction_[None]
+StribeckFriction = default_instantiation(StribeckFriction_)

@@ -21,7 +21,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from decoupled.errors import InputError, SimulationError
 from decoupled.systems.joint_plant import check_inertia
-from decoupled.systems.scalar import SCALARS, held
+from decoupled.systems.scalar import SCALARS, default_instantiation, held
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,4 +156,4 @@ def MracController_(T):
 
 
 #: The controller on floats (the default instantiation).
-MracController = MracController_[None]
+MracController = default_instantiation(MracController_)

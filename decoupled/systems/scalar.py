@@ -11,14 +11,37 @@ evaluation takes only the branch selected (no ``pow`` of a negative base).
 
 from __future__ import annotations
 
+import inspect
 import math
+import sys
 
+from pydrake.common import cpp_template
 from pydrake.symbolic import Expression, if_then_else
 from pydrake.symbolic import max as symbolic_max
 from pydrake.symbolic import pow as symbolic_pow
 
 #: The scalar types of the project's LeafSystem templates.
 SCALARS = (float, Expression)
+
+
+def _module_of_frame(frame=2):
+    return inspect.getmodule(sys._getframe(frame))
+
+
+def default_instantiation(template):
+    """``template[None]``, the float system, as pydrake makes it, less its cost.
+
+    On adding an instantiation, pydrake's ``TemplateSystem`` makes two
+    ``TemplateMethod``\\ s without a scope, and each looks the scope up with
+    ``inspect.stack()``: it reads the source line of every frame of the call
+    stack, 60 frames deep at import, 20 ms per template. This finds the same
+    module (that of the frame two up) from the frame alone."""
+    original = cpp_template._get_module_from_stack
+    cpp_template._get_module_from_stack = _module_of_frame
+    try:
+        return template[None]
+    finally:
+        cpp_template._get_module_from_stack = original
 
 
 def with_sign_of(x: Expression, magnitude) -> Expression:

@@ -19,7 +19,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from decoupled.errors import InputError, SimulationError
-from decoupled.systems.scalar import SCALARS
+from decoupled.systems.scalar import SCALARS, default_instantiation
 from decoupled.systems.scalar import signed_power as symbolic_signed_power
 
 
@@ -111,4 +111,4 @@ def TwistingController_(T):
 
 
 #: The controller on floats (the default instantiation).
-TwistingController = TwistingController_[None]
+TwistingController = default_instantiation(TwistingController_)
