@@ -228,6 +228,7 @@ def conditions() -> dict:
     from importlib.metadata import version
     return {"python": sys.version.split()[0], "drake": version("drake"),
             "numpy": np.__version__, "scipy": version("scipy"),
+            "matplotlib": version("matplotlib"),
             "machine": platform.machine(), "processor": _cpu_model(),
             "cpus": os.cpu_count(), "load_average_1_5_15_min": load,
             "date": time.strftime("%Y-%m-%d %H:%M")}
