@@ -9,6 +9,7 @@ import time
 import pytest
 
 from decoupled.cli import main
+from decoupled.compiled.c_build import compiler_available
 from decoupled.errors import InputError
 from decoupled.sweep.runner import run_sweep
 from decoupled.sweep.spec import SweepSpec, check_spec
@@ -322,3 +323,45 @@ def test_the_payload_study_draws_a_line_per_value_of_another_varied_parameter(mo
         assert list(line.get_xdata()) == payloads
         assert np.ptp(np.asarray(line.get_ydata()) - np.asarray(payloads)) == 0
     plt.close("all")
+
+
+@pytest.mark.parametrize("native", [
+    pytest.param(True, marks=pytest.mark.skipif(not compiler_available(),
+                                                reason="no C compiler for the native engine")),
+    False])
+def test_the_default_engine_is_native_simulate_where_a_compiler_is_found(
+        tmp_path, capsys, monkeypatch, native):
+    from decoupled.cli import main
+    from decoupled.compiled import c_build
+
+    monkeypatch.setattr(c_build, "compiler_available", lambda: native)
+    status = main(["sweep", "--controller", "twisting", "--vary",
+                   "plant_inertia=grid:0.3:0.5:2", "--out", str(tmp_path / "s"),
+                   "--no-progress", "--no-figures", "--workers", "1"])
+    out = capsys.readouterr().out
+    engine = "simulate" if native else "batched"
+    assert status == 0 and "2 runs (2 ok) in " in out and f", engine {engine}) -> " in out
+    rows = _rows(tmp_path / "s")
+    assert {r["engine"] for r in rows} == {engine}
+    if native:
+        assert {r["simulation_engine"] for r in rows} == {"native"}
+
+
+@pytest.mark.skipif(not compiler_available(), reason="no C compiler for the native engine")
+def test_engine_auto_runs_each_controller_on_its_own_engine(tmp_path, capsys):
+    from decoupled.cli import main
+    from decoupled.sweep.spec import BATCHED_FROM
+
+    n = BATCHED_FROM["lqr"]
+    assert n < BATCHED_FROM["twisting"]
+    status = main(["sweep", "--controller", "lqr,twisting", "--vary",
+                   "plant_inertia=uniform:0.3:0.7", "--samples", str(n), "--out",
+                   str(tmp_path / "s"), "--no-progress", "--no-figures"])
+    out = capsys.readouterr().out
+    assert status == 0 and f"{2 * n} runs ({2 * n} ok) in " in out, out
+    assert ", lqr batched, twisting simulate) -> " in out
+    rows = _rows(tmp_path / "s")
+    assert {(r["controller"], r["engine"]) for r in rows} == {("lqr", "batched"),
+                                                             ("twisting", "simulate")}
+    lqr = [r for r in rows if r["controller"] == "lqr"]
+    assert all(r["step_error"] < 2e-4 for r in lqr)   # converged by step doubling

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from decoupled.cli import main
+from decoupled.compiled import c_build
 from decoupled.errors import InputError
 from decoupled.models.loading import resolve_path
 from decoupled.sweep.design import SweepDesign
@@ -19,7 +20,7 @@ from decoupled.sweep.distributions import (
     Values,
     parse_distribution,
 )
-from decoupled.sweep.spec import SweepSpec, check_spec, load_spec
+from decoupled.sweep.spec import BATCHED_FROM, SweepSpec, check_spec, load_spec
 
 
 @pytest.mark.parametrize("text, expected", [
@@ -65,6 +66,14 @@ seed: 3
     assert checked.controllers == ("lqr", "mrac") and checked.samples == 10
     assert checked.axis("plant_inertia").random and checked.axis("gamma").random
     assert checked.axis("friction_scale").value == 1.0
+
+
+def load_spec_text(text):
+    import tempfile
+    with tempfile.TemporaryDirectory() as folder:
+        path = pathlib.Path(folder) / "spec.yaml"
+        path.write_text(text)
+        return load_spec(path)
 
 
 def _spec(**kwargs):
@@ -118,8 +127,10 @@ def _spec(**kwargs):
     (_spec(tolerance=0.5, engine="simulate"),
      r"^tolerance does not apply to engine simulate: only the batched engine refines"),
     (_spec(max_steps=1024, engine="simulate"), r"^max_steps does not apply to engine simulate"),
-    (_spec(max_wall_time=5.0), r"^max_wall_time does not apply to the batched engine: its runs "
-     r"share one fixed-step simulation"),
+    (_spec(max_wall_time=5.0, engine="batched"), r"^max_wall_time does not apply to the "
+     r"batched engine: its runs share one fixed-step simulation"),
+    (_spec(max_wall_time=5.0, steps=1024), r"^max_wall_time does not apply to the batched "
+     r"engine"),
     (_spec(allow_coupled=True), r"^allow_coupled does not apply to the joint loop"),
     (_spec(loop="arm", steps=1024), r"^steps does not apply to the arm loop"),
     (_spec(loop="arm", engine="simulate"), r"^engine does not apply to the arm loop"),
@@ -169,7 +180,7 @@ def test_options_that_apply_are_kept_and_written_and_the_others_not():
     assert "max_wall_time: .inf" in text and "allow_coupled: false" in text
     for key in ("engine", "steps", "tolerance", "max_steps"):
         assert f"\n{key}:" not in text, key
-    batched = check_spec(_spec()).to_yaml()
+    batched = check_spec(_spec(engine="batched")).to_yaml()
     assert "engine: batched" in batched and "max_steps: 131072" in batched
     assert "\nsteps:" not in batched and "max_wall_time" not in batched  # 0: per controller
     assert "\nsteps: 512" in check_spec(_spec(steps=512)).to_yaml()
@@ -260,8 +271,10 @@ def test_an_unreadable_file_is_an_input_error(tmp_path):
     # Options that do not apply to the loop or engine.
     (["--loop", "arm", "--steps", "1024"], "--steps does not apply to the arm loop"),
     (["--loop", "arm", "--engine", "batched"], "--engine does not apply to the arm loop"),
-    (["--max-wall-time", "5"], "--max-wall-time does not apply to the batched engine: its "
-     "runs share one fixed-step simulation, bounded by --max-steps"),
+    (["--engine", "batched", "--max-wall-time", "5"], "--max-wall-time does not apply to the "
+     "batched engine: its runs share one fixed-step simulation, bounded by --max-steps"),
+    (["--steps", "1024", "--max-wall-time", "5"], "--max-wall-time does not apply to the "
+     "batched engine"),
     (["--engine", "simulate", "--tolerance", "1e-3"],
      "--tolerance does not apply to engine simulate"),
     (["--allow-coupled"], "--allow-coupled does not apply to the joint loop"),
@@ -341,8 +354,59 @@ def test_a_controller_without_a_batched_law_needs_the_simulate_engine(monkeypatc
 
     monkeypatch.setitem(controllers.REGISTRY, "plain", Plain())
     with pytest.raises(InputError, match="controllers: the plain controller has no batched law"):
-        check_spec(_spec(controllers=["plain"]))
+        check_spec(_spec(controllers=["plain"], engine="batched"))
     assert check_spec(_spec(controllers=["plain"], engine="simulate")).controllers == ("plain",)
+    monkeypatch.setattr(c_build, "compiler_available", lambda: False)
+    assert check_spec(_spec(controllers=["plain"])).spec.engine == "simulate"
+
+
+@pytest.mark.parametrize("native", [True, False])
+@pytest.mark.parametrize("options, given, expected", [
+    ({"steps": 1024}, (), "batched"),
+    ({"tolerance": 1e-3}, (), "batched"),
+    ({"max_steps": 1 << 15}, (), "batched"),
+    ({}, ("max_steps",), "batched"),   # given at its default value
+    ({"max_wall_time": 12.5}, (), "simulate"),
+    ({}, ("max_wall_time",), "simulate"),
+    ({"engine": "batched"}, (), "batched"),
+    ({"engine": "simulate"}, (), "simulate"),
+])
+def test_engine_auto_follows_the_options_given(monkeypatch, native, options, given, expected):
+    monkeypatch.setattr(c_build, "compiler_available", lambda: native)
+    checked = check_spec(_spec(controllers=["lqr", "twisting"], **options), given=given)
+    assert checked.spec.engine == expected
+    assert checked.engines == (("lqr", expected), ("twisting", expected))
+    assert f"engine: {expected}" in checked.to_yaml() and "engines" not in checked.describe()
+
+
+@pytest.mark.parametrize("samples, lqr, twisting", [
+    (BATCHED_FROM["lqr"] - 1, "simulate", "simulate"),
+    (BATCHED_FROM["lqr"], "batched", "simulate"),
+    (BATCHED_FROM["twisting"], "batched", "batched"),
+])
+def test_engine_auto_batches_a_controller_from_its_number_of_runs_up(samples, lqr, twisting):
+    if not c_build.compiler_available():
+        pytest.skip("no C compiler: engine auto is batched")
+    spec = _spec(controllers=["lqr", "twisting"], samples=samples,
+                 parameters={"plant_inertia": "uniform:0.3:0.7"})
+    checked = check_spec(spec)
+    assert checked.spec.engine == "auto"
+    assert checked.engines == (("lqr", lqr), ("twisting", twisting))
+    assert checked.describe()["engines"] == {"lqr": lqr, "twisting": twisting}
+    text = checked.to_yaml()
+    assert "engine: auto" in text and "\nsteps:" not in text and "max_wall_time" not in text
+    assert check_spec(load_spec_text(text)).describe() == checked.describe()
+
+
+def test_engine_auto_is_batched_without_the_native_engine(monkeypatch):
+    monkeypatch.setattr(c_build, "compiler_available", lambda: False)
+    checked = check_spec(_spec(controllers=["lqr", "pid"]))
+    assert checked.engines == (("lqr", "batched"), ("pid", "batched"))
+
+
+def test_the_arm_loop_keeps_engine_auto_out_of_its_spec():
+    checked = check_spec(_spec(loop="arm"))
+    assert checked.spec.engine == "auto" and "engine" not in checked.describe()
 
 
 def test_a_controller_no_random_parameter_applies_to_runs_each_point_once():

@@ -34,9 +34,11 @@ _SPEC_FLAGS = ("loop", "robot", "controller", "samples", "seed", "engine", "step
 def add_parser(subparsers) -> argparse.ArgumentParser:
     from decoupled.stepping import DEFAULT_MAX_WALL_TIME
     from decoupled.sweep.spec import (
+        BATCHED_FROM,
         DEFAULT_FIRST_STEPS,
         DEFAULT_MAX_STEPS,
         DEFAULT_TOLERANCE,
+        ENGINES,
         FIRST_STEPS,
     )
 
@@ -97,10 +99,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                        "The batched engine has no per-run wall-time budget: its runs share "
                        "one fixed-step simulation, bounded by --max-steps")
     batched = parser.add_argument_group("the joint loop's engines")
-    batched.add_argument("--engine", choices=("batched", "simulate"),
-                         help="batched (default): a chunk's runs in one fixed-step Drake "
-                         "simulation, steps doubled until converged; simulate: one "
-                         "simulate() per run (error control)")
+    batched.add_argument("--engine", choices=ENGINES,
+                         help="batched: a chunk's runs in one fixed-step Drake simulation, "
+                         "steps doubled until converged (fastest for many runs of the "
+                         "smooth controllers); simulate: one simulate() per run (error "
+                         "control, 7-19 ms of CPU a run on the native engine); auto "
+                         "(default): per controller, batched from "
+                         + ", ".join(f"{n} {k}" for n, k in BATCHED_FROM.items())
+                         + " runs of it up and simulate below where the native engine "
+                         "runs (a C compiler is found), else batched; batched if a "
+                         "batched option is given, simulate with --max-wall-time")
     first = ", ".join(f"{name} {n}" for name, n in FIRST_STEPS.items())
     batched.add_argument("--steps", type=int, metavar="N",
                          help="batched: first steps per run, a power of two (default per "
@@ -220,8 +228,18 @@ def _runs(n: int) -> str:
     return f"{n} run{'' if n == 1 else 's'}"
 
 
-def summary(outcome, *, scheduler: bool) -> str:
-    """The line the command prints when the sweep is complete."""
+def _engines(checked) -> str:
+    """The joint loop's engines in words: "engine batched", or per
+    controller "lqr batched, twisting simulate"; "" for the arm."""
+    engines = dict(checked.engines)
+    if len(set(engines.values())) == 1:
+        return f"engine {next(iter(engines.values()))}"
+    return ", ".join(f"{name} {engine}" for name, engine in engines.items())
+
+
+def summary(outcome, *, scheduler: bool, engine: str = "") -> str:
+    """The line the command prints when the sweep is complete (with the
+    joint loop's engines, ``engine``)."""
     counts = ", ".join(f"{n} {status}" for status, n in sorted(outcome.statuses.items()))
     table = f"{_runs(outcome.runs)} ({counts})"
     if outcome.ran == 0:
@@ -230,6 +248,8 @@ def summary(outcome, *, scheduler: bool) -> str:
         f"on {outcome.workers} worker{'' if outcome.workers == 1 else 's'}"
     rate = f"{outcome.ran / outcome.wall_time if outcome.wall_time > 0 else math.inf:.3g}"
     rate += " run/s" if rate == "1" else " runs/s"
+    if engine:
+        rate += f", {engine}"
     timing = f"in {outcome.wall_time:.1f} s {where} ({rate})"
     if outcome.ran == outcome.runs:
         return f"{table} {timing} -> {outcome.results}"
@@ -267,7 +287,7 @@ def run(args) -> int:
         from decoupled.sweep.figures import draw_figures
 
         figures = draw_figures(outcome.folder)
-    print(summary(outcome, scheduler=args.scheduler is not None))
+    print(summary(outcome, scheduler=args.scheduler is not None, engine=_engines(checked)))
     for path in figures:
         print(f"  figure {path}")
     return 0

@@ -1,7 +1,7 @@
 """Runs of the one-joint loop: batched with per-run step refinement, or one
 ``simulate`` each.
 
-**Batched** (the default engine): each controller's runs are integrated
+**Batched**: each controller's runs are integrated
 together (:func:`~decoupled.sweep.batch.engine.simulate_batch`) with a fixed
 number of steps S per run, then again with 2S; a run whose ISE, Joule
 effect and maximum torque all change by less than the tolerance is done
@@ -14,7 +14,10 @@ has not converged within the budget, as ``unconverged`` with its finest
 numbers.
 
 **simulate**: :func:`decoupled.simulation.simulate` per run (error-controlled
-RK3), the toolkit's reference, about 10× slower per run.
+RK3), the toolkit's reference: 7–19 ms of CPU a run on the native engine,
+whatever the law, where a batch costs its steps (many for the twisting and
+PID laws) whatever its size. Engine "auto" (the default) picks one of the two
+per controller by its number of runs (:data:`decoupled.sweep.spec.BATCHED_FROM`).
 """
 
 from __future__ import annotations
@@ -179,15 +182,17 @@ def run_simulate(run: JointRun, paper_step: float, *,
             "reason": None, "simulation_engine": result.parameters["engine"]}
 
 
-def run_rows(rows: list[dict], *, robot: str, engine: str, steps: int, tolerance: float,
-             max_steps: int, max_wall_time: float = DEFAULT_MAX_WALL_TIME) -> list[dict]:
-    """The result rows of design ``rows`` of a joint-loop sweep (``steps``,
-    ``tolerance``, ``max_steps``: the batched engine; ``max_wall_time``:
-    engine simulate)."""
+def run_rows(rows: list[dict], *, robot: str, engines: dict[str, str], steps: int,
+             tolerance: float, max_steps: int,
+             max_wall_time: float = DEFAULT_MAX_WALL_TIME) -> list[dict]:
+    """The result rows of design ``rows`` of a joint-loop sweep; ``engines``
+    names each controller's engine, "batched" (``steps``, ``tolerance``,
+    ``max_steps``) or "simulate" (``max_wall_time``)."""
     results: list[dict | None] = [None] * len(rows)
     groups: dict[str, list] = {}
     checked: set = set()
     for i, row in enumerate(rows):
+        engine = engines[row["controller"]]
         base = {k: row[k] for k in ("run", "controller", "point", "sample")}
         try:
             values, run, paper_step = resolve(row, robot, checked)

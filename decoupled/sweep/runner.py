@@ -90,7 +90,7 @@ def default_chunk_size(checked: CheckedSpec, total: int, workers: int) -> int:
     the batch (a step costs about 85 µs plus 0.15–0.3 µs per run) — one chunk
     per worker up to 1024 runs; small chunks for the one-run-at-a-time
     engines."""
-    if checked.loop == "joint" and checked.spec.engine == "batched":
+    if checked.loop == "joint" and "batched" in dict(checked.engines).values():
         return min(1024, max(16, math.ceil(total / workers)))
     return min(64, max(1, math.ceil(total / (4 * workers))))
 
@@ -119,7 +119,7 @@ def _settings(checked: CheckedSpec) -> dict:
     if checked.loop == "arm":
         return {"loop": "arm", "robot": checked.robot, "max_wall_time": spec.max_wall_time,
                 "coupled": list(checked.coupled)}
-    return {"loop": "joint", "robot": checked.robot, "engine": spec.engine,
+    return {"loop": "joint", "robot": checked.robot, "engines": dict(checked.engines),
             "steps": spec.steps, "tolerance": spec.tolerance, "max_steps": spec.max_steps,
             "max_wall_time": spec.max_wall_time}
 
@@ -134,7 +134,7 @@ def execute_chunk(task: dict) -> list[dict]:
                             coupled=frozenset(task["coupled"]))
     from decoupled.sweep.joint import run_rows
 
-    return run_rows(task["rows"], robot=task["robot"], engine=task["engine"],
+    return run_rows(task["rows"], robot=task["robot"], engines=task["engines"],
                     steps=task["steps"], tolerance=task["tolerance"],
                     max_steps=task["max_steps"], max_wall_time=task["max_wall_time"])
 

@@ -4,7 +4,7 @@ A spec file (``decoupled sweep SPEC.yaml``) is read by
 ``pydrake.common.yaml.yaml_load_typed`` into :class:`SweepSpec`, Drake's
 scenario convention::
 
-    loop: joint                  # joint (one joint, batched) or arm (validate's multibody arm)
+    loop: joint                  # joint (one joint) or arm (validate's multibody arm)
     robot: 2r                    # whose paper gains (and design inertia / bundled models)
     controllers: [lqr, mrac]     # compared on the same samples
     parameters:                  # each fixed (a number or a word) or varied
@@ -54,7 +54,18 @@ from decoupled.sweep.distributions import (
 #: A parameter's value in a spec: fixed (a number or a word) or a distribution.
 ParameterValue = float | str | Uniform | Gaussian | LogNormal | Grid | Values | Choices
 
-ENGINES = ("batched", "simulate")
+ENGINES = ("auto", "batched", "simulate")
+
+#: The batched engine's options: given, they make engine "auto" batched.
+BATCHED_OPTIONS = ("steps", "tolerance", "max_steps")
+
+#: Engine "auto" runs a controller batched from this many runs of it in the
+#: sweep up, through ``simulate`` (native) below: about where the two cost
+#: the same on 2 workers (README, Engines). A native ``simulate`` costs 7–19
+#: ms of CPU a run whatever the law, mostly building its loop; a batched chunk
+#: costs its steps whatever its size, and the twisting and PID laws need many.
+BATCHED_FROM = {"lead": 300, "lqr": 100, "mrac": 150, "twisting": 1500, "pid": 800}
+DEFAULT_BATCHED_FROM = 300
 
 DEFAULT_TOLERANCE = 2e-4
 DEFAULT_MAX_STEPS = 1 << 17
@@ -84,8 +95,11 @@ class SweepSpec:
             parameters).
         seed: of the Monte Carlo draws.
         engine: joint loop only: "batched" (many runs per Drake simulation,
-            fixed steps refined per run until converged) or "simulate"
-            (one ``decoupled.simulation.simulate`` per run).
+            fixed steps refined per run until converged), "simulate" (one
+            ``decoupled.simulation.simulate`` per run) or "auto" (the
+            default: per controller, whichever is the faster for its number
+            of runs; see :func:`resolve_engine`, :data:`BATCHED_FROM`). The
+            checked spec's ``engines`` say which runs each controller.
         steps: the batched engine's first step count per run (a power of
             two; 0: the controller's default).
         tolerance: the batched engine refines a run's steps until its
@@ -109,7 +123,7 @@ class SweepSpec:
     parameters: dict[str, ParameterValue] = dataclasses.field(default_factory=dict)
     samples: int = 1
     seed: int = 0
-    engine: str = "batched"
+    engine: str = "auto"
     steps: int = 0
     tolerance: float = DEFAULT_TOLERANCE
     max_steps: int = DEFAULT_MAX_STEPS
@@ -128,6 +142,8 @@ def run_options(spec: SweepSpec) -> tuple[str, ...]:
         return ("max_wall_time", "allow_coupled")
     if spec.engine == "simulate":
         return ("engine", "max_wall_time")
+    if spec.engine == "auto":   # each option at its default (resolve_engine)
+        return ("engine",)
     return ("engine", "steps", "tolerance", "max_steps")
 
 
@@ -177,6 +193,9 @@ class CheckedSpec:
     axes: tuple[Axis, ...]
     #: The arm models run although they fail the decoupling check.
     coupled: tuple[str, ...] = ()
+    #: The joint loop: (controller, "batched" or "simulate"), the engine that
+    #: runs each controller (engine "auto" resolved per controller).
+    engines: tuple[tuple[str, str], ...] = ()
 
     @property
     def loop(self) -> str:
@@ -194,10 +213,12 @@ class CheckedSpec:
         return next((a for a in self.axes if a.name == name), None)
 
     def describe(self) -> dict:
+        auto = {"engines": dict(self.engines)} if self.spec.engine == "auto" and \
+            self.engines else {}
         return {"loop": self.loop, "robot": self.robot, "controllers": list(self.controllers),
                 "parameters": {a.name: a.describe() for a in self.axes},
                 "samples": self.samples, "seed": self.spec.seed,
-                **{k: getattr(self.spec, k) for k in run_options(self.spec)}}
+                **{k: getattr(self.spec, k) for k in run_options(self.spec)}, **auto}
 
     def to_yaml(self) -> str:
         """The spec as YAML that :func:`load_spec` reads back to the same
@@ -326,9 +347,11 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
     if spec.engine not in ENGINES:
         raise InputError(f"{label('engine')}: unknown engine {spec.engine!r}; choose one of "
                          + ", ".join(ENGINES))
+    if spec.loop == "joint":
+        spec = dataclasses.replace(spec, engine=resolve_engine(spec, resolved, given))
     if spec.loop == "joint" and spec.engine == "batched":
         for name in resolved:
-            if type(controllers.spec(name)).batched is controllers.ControllerSpec.batched:
+            if not _has_batched_law(name):
                 raise InputError(f"{label('controllers')}: the {name} controller has no "
                                  "batched law; sweep it with engine: simulate (--engine "
                                  "simulate)")
@@ -360,8 +383,53 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
         spec, robot=robot, controllers=list(resolved),
         parameters={a.name: a.value if a.distribution is None else a.distribution
                     for a in axes})
-    return CheckedSpec(spec=normalized, robot=robot, controllers=tuple(resolved),
-                       axes=tuple(axes), coupled=coupled)
+    checked = CheckedSpec(spec=normalized, robot=robot, controllers=tuple(resolved),
+                          axes=tuple(axes), coupled=coupled)
+    if spec.loop != "joint":
+        return checked
+    return dataclasses.replace(checked, engines=_controller_engines(checked))
+
+
+def resolve_engine(spec: SweepSpec, controller_names, given=frozenset()) -> str:
+    """``spec``'s joint-loop engine once its options are read: "auto"
+    becomes "batched" if a batched option (:data:`BATCHED_OPTIONS`) is given
+    or set, "simulate" if ``max_wall_time`` is, or if a controller has no
+    batched law; otherwise it stays "auto" (see :func:`_controller_engines`)."""
+    if spec.engine != "auto":
+        return spec.engine
+    defaults = SweepSpec()
+
+    def set_(name):
+        return name in given or getattr(spec, name) != getattr(defaults, name)
+
+    if any(set_(name) for name in BATCHED_OPTIONS):
+        return "batched"
+    if set_("max_wall_time") or any(not _has_batched_law(n) for n in controller_names):
+        return "simulate"
+    return "auto"
+
+
+def _has_batched_law(name: str) -> bool:
+    return type(controllers.spec(name)).batched is not controllers.ControllerSpec.batched
+
+
+def _controller_engines(checked: CheckedSpec) -> tuple[tuple[str, str], ...]:
+    """(controller, engine) for each controller of a joint-loop sweep: its
+    engine, or for "auto" "batched" from :data:`BATCHED_FROM` runs of the
+    controller up and "simulate" below, where ``simulate`` runs on the native
+    engine (a C compiler is found); "batched" everywhere else."""
+    engine = checked.spec.engine
+    if engine != "auto":
+        return tuple((name, engine) for name in checked.controllers)
+    from decoupled.engines import check_engine
+    from decoupled.simulation import default_simulator_config
+    from decoupled.sweep.design import SweepDesign
+
+    if check_engine("auto", default_simulator_config()) != "native":
+        return tuple((name, "batched") for name in checked.controllers)
+    runs = {name: stop - start for name, start, stop in SweepDesign(checked).controller_ranges()}
+    return tuple((name, "batched" if runs[name] >= BATCHED_FROM.get(name, DEFAULT_BATCHED_FROM)
+                  else "simulate") for name in checked.controllers)
 
 
 def _check_lead_gain(axes, label) -> None:
