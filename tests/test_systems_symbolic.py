@@ -17,10 +17,14 @@ from pydrake.systems import scalar_conversion
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from decoupled.systems.friction import StribeckFriction, StribeckParameters
-from decoupled.systems.mrac import MracController, MracParameters
+from decoupled.systems.friction import StribeckFriction, StribeckFriction_, StribeckParameters
+from decoupled.systems.mrac import MracController, MracController_, MracParameters
 from decoupled.systems.scalar import SCALARS, default_instantiation
-from decoupled.systems.twisting import TwistingController, TwistingParameters
+from decoupled.systems.twisting import (
+    TwistingController,
+    TwistingController_,
+    TwistingParameters,
+)
 
 
 def symbolic_inputs(system, sizes):
@@ -144,3 +148,39 @@ def test_default_instantiation_restores_pydrake_after_an_error():
     with pytest.raises(RuntimeError, match="does not define `_construct`"):
         default_instantiation(broken)
     assert cpp_template._get_module_from_stack is original
+
+
+@pytest.mark.parametrize("make, method, feedthrough", [
+    (lambda: StribeckFriction(StribeckParameters()), "_calc_friction_torque", [True]),
+    (lambda: TwistingController(TwistingParameters(1000.0, 1500.0, 0.8)), "_calc_control",
+     [True, True]),
+    (lambda: MracController(MracParameters(2.0, 50.0), 0.4), "_calc_control",
+     [True, True, True]),
+], ids=["friction", "twisting", "mrac"])
+def test_build_finds_the_feedthrough_without_a_symbolic_copy(monkeypatch, make, method,
+                                                             feedthrough):
+    """The outputs declare what they depend on, so that Drake's Build does not
+    evaluate a symbolic copy of the system to find its direct feedthrough
+    (a millisecond of every loop's build)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    system = make()
+    template = {"StribeckFriction": StribeckFriction_, "TwistingController": TwistingController_,
+                "MracController": MracController_}[type(system).__name__.split("_")[0]]
+    symbolic = template[Expression]
+    calls = []
+    original = getattr(symbolic, method)
+
+    def counted(self, *args):
+        calls.append(1)
+        return original(self, *args)
+    monkeypatch.setattr(symbolic, method, counted)
+    builder = DiagramBuilder()
+    builder.AddSystem(system)
+    for i in range(system.num_input_ports()):
+        builder.ExportInput(system.get_input_port(i))
+    builder.ExportOutput(system.get_output_port(0))
+    diagram = builder.Build()
+    assert calls == []
+    assert [diagram.HasDirectFeedthrough(i, 0) for i in range(system.num_input_ports())] \
+        == feedthrough

@@ -106,8 +106,11 @@ def StribeckFriction_(T):
             LeafSystem_[T].__init__(self, converter)
             self._p = parameters
             self.velocity_port = self.DeclareVectorInputPort("velocity", 1)
+            # The torque depends on the velocity alone: said so, Drake needs no
+            # symbolic copy of the system to find its direct feedthrough at Build.
             self.friction_torque_port = self.DeclareVectorOutputPort(
-                "friction_torque", 1, self._calc_friction_torque)
+                "friction_torque", 1, self._calc_friction_torque,
+                prerequisites_of_calc={self.all_input_ports_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._p, converter=converter)

@@ -84,7 +84,9 @@ def MracController_(T):
                     allocate=lambda: AbstractValue.Make(BasicVector_[T](2)),
                     calc=self._calc_signals),
                 prerequisites_of_calc={self.all_input_ports_ticket()})
-            self.control_port = self.DeclareVectorOutputPort("control", 1, self._calc_control)
+            self.control_port = self.DeclareVectorOutputPort(
+                "control", 1, self._calc_control,
+                prerequisites_of_calc={self.all_input_ports_ticket(), self.xc_ticket()})
             self.inertia_estimate_port = self.DeclareVectorOutputPort(
                 "inertia_estimate", 1, self._calc_inertia_estimate,
                 prerequisites_of_calc={self.xc_ticket()})

@@ -82,7 +82,10 @@ def TwistingController_(T):
             self._signed_power = _signed_power if T is float else symbolic_signed_power
             self.estimated_state_port = self.DeclareVectorInputPort("estimated_state", 2)
             self.desired_state_port = self.DeclareVectorInputPort("desired_state", 2)
-            self.control_port = self.DeclareVectorOutputPort("control", 1, self._calc_control)
+            # A static law of the two inputs (declared: no symbolic feedthrough test at Build).
+            self.control_port = self.DeclareVectorOutputPort(
+                "control", 1, self._calc_control,
+                prerequisites_of_calc={self.all_input_ports_ticket()})
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._p, converter=converter)
