@@ -5,10 +5,13 @@ friction, plant inertia uniform in [0.3, 0.7] kg·m² (seed 0), controllers
 designed for 0.4 kg·m², 0 → π/2 rad in 1 s. Side by side, in one process
 tree, with the same worker count (default 2):
 
-* **sweep**: :func:`decoupled.sweep.runner.run_sweep`, the batched engine
-  (N runs per Drake simulation, fixed steps refined per run until the
-  metrics change by < 2e-4), on a process pool, Parquet chunks written —
-  exactly what ``decoupled sweep --workers 2`` does, process start included;
+* **sweep**: :func:`decoupled.sweep.runner.run_sweep` with its default
+  engine, "auto": the batched engine (N runs per Drake simulation, fixed
+  steps refined per run until the metrics change by < 2e-4) from
+  ``BATCHED_FROM`` runs of a controller up, one native ``simulate()`` per run
+  below (the table names which ran), on a process pool, Parquet chunks
+  written — exactly what ``decoupled sweep --workers 2`` does, process start
+  included;
 * **scipy**: a loop of ``scipy.integrate.solve_ivp`` calls on a Python
   right-hand side (state [θ, θ̇, controller state, ∫e², ∫u²]; friction as
   eq. (30) with sign(0) = 0; integrated over [0, tf/2] and [tf/2, tf] so that
@@ -261,7 +264,7 @@ def study(controller: str, runs: int, workers: int, calibration: int) -> dict:
     ok = [e for e in sweep_errors if math.isfinite(e)]
     return {
         "controller": controller, "runs": runs, "workers": workers,
-        "statuses": outcome.statuses,
+        "engine": dict(checked.engines)[controller], "statuses": outcome.statuses,
         "sweep": {"wall_s": sweep_wall, "cpu_s": sweep_cpu,
                   "worst_error": max(ok), "median_error": float(np.median(ok)),
                   "runs_beyond_1e-3": sum(e > 1e-3 for e in sweep_errors),
@@ -291,6 +294,15 @@ def _conditions(workers: int) -> dict:
             "drake": getattr(pydrake, "__version__", "1.51.1")}
 
 
+def _steps_text(counts: dict) -> str:
+    """The batched engine's few step counts as they are; error-controlled
+    runs' many as a range and median."""
+    if len(counts) <= 4:
+        return str(counts)
+    steps = sorted(int(k) for k, n in counts.items() for _ in range(n))
+    return f"{steps[0]}–{steps[-1]} (median {int(np.median(steps))})"
+
+
 def markdown(report: dict) -> str:
     c = report["conditions"]
     lines = [
@@ -300,14 +312,15 @@ def markdown(report: dict) -> str:
         f"numpy {c['numpy']}, scipy {c['scipy']}, drake {c['drake']}. "
         "`python benchmarks/benchmark_sweep.py` (the 2R joint with friction, plant inertia "
         "uniform in [0.3, 0.7] kg·m², designed for 0.4).", "",
-        "| controller | runs | sweep wall (s) | sweep CPU (s) | scipy method, rtol | scipy wall "
-        "(s) | scipy CPU (s) | wall ratio | CPU ratio | worst error vs converged, all runs: "
-        "sweep / scipy |",
-        "|---|---|---|---|---|---|---|---|---|---|"]
+        "| controller | runs | sweep engine | sweep wall (s) | sweep CPU (s) | scipy method, "
+        "rtol | scipy wall (s) | scipy CPU (s) | wall ratio | CPU ratio | worst error vs "
+        "converged, all runs: sweep / scipy |",
+        "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in report["studies"]:
         s, p = r["sweep"], r["scipy"]
         lines.append(
-            f"| {r['controller']} | {r['runs']} | {s['wall_s']:.2f} | {s['cpu_s']:.2f} | "
+            f"| {r['controller']} | {r['runs']} | {r.get('engine', 'batched')} | "
+            f"{s['wall_s']:.2f} | {s['cpu_s']:.2f} | "
             f"{p['method']}, {p['rtol']:g} | {p['wall_s']:.2f} | {p['cpu_s']:.2f} | "
             f"{r['wall_ratio']:.3f} | {r['cpu_ratio']:.3f} | "
             f"{s['worst_error']:.1e} / {p['worst_error']:.1e} |")
@@ -326,7 +339,7 @@ def markdown(report: dict) -> str:
                           for a in r["scipy"]["attempts"])
         lines.append(f"- {r['controller']}: " + "; ".join(parts)
                      + f"; on every run: {tried}; sweep steps per run: "
-                     f"{r['sweep']['steps_per_run']}, statuses {r['statuses']}")
+                     f"{_steps_text(r['sweep']['steps_per_run'])}, statuses {r['statuses']}")
     return "\n".join(lines) + "\n"
 
 
