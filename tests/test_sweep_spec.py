@@ -129,8 +129,13 @@ def _spec(**kwargs):
     (_spec(max_steps=1024, engine="simulate"), r"^max_steps does not apply to engine simulate"),
     (_spec(max_wall_time=5.0, engine="batched"), r"^max_wall_time does not apply to the "
      r"batched engine: its runs share one fixed-step simulation"),
-    (_spec(max_wall_time=5.0, steps=1024), r"^max_wall_time does not apply to the batched "
-     r"engine"),
+    (_spec(max_wall_time=5.0, steps=1024), r"^steps and max_wall_time ask for different "
+     r"engines: steps is the batched engine's option, max_wall_time engine simulate's; give "
+     r"one of them, or choose the engine with engine$"),
+    (_spec(max_wall_time=5.0, tolerance=1e-3), r"^tolerance and max_wall_time ask for "
+     r"different engines"),
+    (_spec(max_wall_time=5.0, steps=1024, engine="batched"), r"^max_wall_time does not "
+     r"apply to the batched engine"),
     (_spec(allow_coupled=True), r"^allow_coupled does not apply to the joint loop"),
     (_spec(loop="arm", steps=1024), r"^steps does not apply to the arm loop"),
     (_spec(loop="arm", engine="simulate"), r"^engine does not apply to the arm loop"),
@@ -273,8 +278,11 @@ def test_an_unreadable_file_is_an_input_error(tmp_path):
     (["--loop", "arm", "--engine", "batched"], "--engine does not apply to the arm loop"),
     (["--engine", "batched", "--max-wall-time", "5"], "--max-wall-time does not apply to the "
      "batched engine: its runs share one fixed-step simulation, bounded by --max-steps"),
-    (["--steps", "1024", "--max-wall-time", "5"], "--max-wall-time does not apply to the "
-     "batched engine"),
+    (["--steps", "1024", "--max-wall-time", "5"], "--steps and --max-wall-time ask for "
+     "different engines: --steps is the batched engine's option, --max-wall-time engine "
+     "simulate's; give one of them, or choose the engine with --engine"),
+    (["--max-steps", "131072", "--max-wall-time", "30"], "--max-steps and --max-wall-time "
+     "ask for different engines"),   # both given at their defaults
     (["--engine", "simulate", "--tolerance", "1e-3"],
      "--tolerance does not apply to engine simulate"),
     (["--allow-coupled"], "--allow-coupled does not apply to the joint loop"),

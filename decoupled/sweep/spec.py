@@ -348,6 +348,7 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
         raise InputError(f"{label('engine')}: unknown engine {spec.engine!r}; choose one of "
                          + ", ".join(ENGINES))
     if spec.loop == "joint":
+        _check_auto_options(spec, label, given)
         spec = dataclasses.replace(spec, engine=resolve_engine(spec, resolved, given))
     if spec.loop == "joint" and spec.engine == "batched":
         for name in resolved:
@@ -397,16 +398,30 @@ def resolve_engine(spec: SweepSpec, controller_names, given=frozenset()) -> str:
     batched law; otherwise it stays "auto" (see :func:`_controller_engines`)."""
     if spec.engine != "auto":
         return spec.engine
-    defaults = SweepSpec()
-
-    def set_(name):
-        return name in given or getattr(spec, name) != getattr(defaults, name)
-
-    if any(set_(name) for name in BATCHED_OPTIONS):
+    if any(_option_set(spec, name, given) for name in BATCHED_OPTIONS):
         return "batched"
-    if set_("max_wall_time") or any(not _has_batched_law(n) for n in controller_names):
+    if _option_set(spec, "max_wall_time", given) or \
+            any(not _has_batched_law(n) for n in controller_names):
         return "simulate"
     return "auto"
+
+
+def _option_set(spec: SweepSpec, name: str, given) -> bool:
+    return name in given or getattr(spec, name) != getattr(SweepSpec(), name)
+
+
+def _check_auto_options(spec: SweepSpec, label, given) -> None:
+    """Under engine "auto", a batched option and a wall-time budget ask for
+    different engines: refused, naming both, rather than blaming an engine
+    that was never asked for."""
+    if spec.engine != "auto" or not _option_set(spec, "max_wall_time", given):
+        return
+    batched = next((n for n in BATCHED_OPTIONS if _option_set(spec, n, given)), None)
+    if batched is not None:
+        raise InputError(f"{label(batched)} and {label('max_wall_time')} ask for different "
+                         f"engines: {label(batched)} is the batched engine's option, "
+                         f"{label('max_wall_time')} engine simulate's; give one of them, or "
+                         f"choose the engine with {label('engine')}")
 
 
 def _has_batched_law(name: str) -> bool:
