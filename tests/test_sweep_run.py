@@ -1,6 +1,8 @@
 """Running sweeps: the table, chunks and workers that do not change it, resume
 after a kill, a real Dask cluster, the arm with a payload, figures."""
 
+import dataclasses
+import json
 import signal
 import subprocess
 import sys
@@ -65,7 +67,8 @@ def test_a_folder_holding_a_sweep_is_not_overwritten_and_resume_reruns_nothing(t
         run_sweep(checked, tmp_path / "a", workers=1, progress=False)
     again = run_sweep(checked, tmp_path / "a", workers=1, resume=True, progress=False)
     assert again.ran == 0 and again.statuses == {"ok": 24}
-    with pytest.raises(InputError, match="holds a different sweep"):
+    with pytest.raises(InputError, match=r"holds a different sweep \(seed: 1 there, 2 here\); "
+                       r"choose another --out$"):
         run_sweep(_checked(seed=2), tmp_path / "a", workers=1, resume=True, progress=False)
     with pytest.raises(InputError, match="chunks of 8 runs"):
         run_sweep(checked, tmp_path / "a", resume=True, chunk_size=3, progress=False)
@@ -365,3 +368,27 @@ def test_engine_auto_runs_each_controller_on_its_own_engine(tmp_path, capsys):
                                                              ("twisting", "simulate")}
     lqr = [r for r in rows if r["controller"] == "lqr"]
     assert all(r["step_error"] < 2e-4 for r in lqr)   # converged by step doubling
+
+
+def test_a_resume_refused_names_the_engine_that_differs(tmp_path, monkeypatch):
+    from decoupled.compiled import c_build
+
+    spec = SweepSpec(controllers=["lqr"], parameters={"plant_inertia": "values:0.3,0.5"})
+    run_sweep(check_spec(dataclasses.replace(spec, engine="batched")), tmp_path / "a",
+              workers=1, progress=False)
+    monkeypatch.setattr(c_build, "compiler_available", lambda: True)
+    with pytest.raises(InputError, match=r"\(engine: batched there, auto here\); choose"):
+        run_sweep(check_spec(spec), tmp_path / "a", workers=1, resume=True, progress=False)
+    auto = check_spec(spec)
+    assert auto.engines == (("lqr", "simulate"),)
+    monkeypatch.setattr(c_build, "compiler_available", lambda: False)
+    elsewhere = check_spec(spec)   # the same spec where no C compiler is found
+    assert elsewhere.engines == (("lqr", "batched"),)
+    folder = tmp_path / "b"
+    folder.mkdir()
+    (folder / "sweep.json").write_text(json.dumps({"identity": "another",
+                                                   "spec": auto.describe()}))
+    with pytest.raises(InputError, match=r'engines: {"lqr": "simulate"} there, {"lqr": '
+                       r'"batched"} here; engine auto runs a controller through simulate\(\) '
+                       r"only where a C compiler is found\); choose another --out$"):
+        run_sweep(elsewhere, folder, workers=1, resume=True, progress=False)

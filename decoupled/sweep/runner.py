@@ -154,10 +154,31 @@ def _chunk_done(path: Path, rows: int) -> bool:
         return False
 
 
+def _spec_differences(stored, current: dict) -> str:
+    """What differs between a manifest's spec and ``current`` (a
+    :meth:`CheckedSpec.describe`), in words: "engine: batched there, auto
+    here"; "" if nothing does (or the manifest has no spec). A key on one
+    side only (an option that applies to one engine) follows from another."""
+    if not isinstance(stored, dict):
+        return ""
+    current = json.loads(json.dumps(current, default=str))
+
+    def text(value):
+        return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+
+    words = [f"{key}: {text(stored[key])} there, {text(current[key])} here"
+             for key in current if key in stored and stored[key] != current[key]]
+    if "engines" in current and "engines" in stored and current["engines"] != stored["engines"]:
+        words.append("engine auto runs a controller through simulate() only where a C "
+                     "compiler is found")
+    return "; ".join(words)
+
+
 def _stored_chunk_size(folder: Path, identity: str, chunk_size: int | None,
-                       resume: bool) -> int | None:
+                       resume: bool, spec: dict | None = None) -> int | None:
     """The chunk size of the sweep already in ``folder`` (None: there is
-    none), after checking that it may be resumed; writes nothing."""
+    none), after checking that it may be resumed (``spec``: this sweep's
+    :meth:`CheckedSpec.describe`, to name what differs); writes nothing."""
     if _exists(folder) and not folder.is_dir():
         raise InputError(f"--out {folder}: not a folder")
     manifest_path = folder / MANIFEST
@@ -171,8 +192,11 @@ def _stored_chunk_size(folder: Path, identity: str, chunk_size: int | None,
     except (OSError, ValueError) as e:
         raise InputError(f"cannot read {manifest_path}: {e}") from None
     if not isinstance(manifest, dict) or manifest.get("identity") != identity:
-        raise InputError(f"--resume: {folder} holds a different sweep (its spec, columns "
-                         "or number of runs differ); choose another --out")
+        what = _spec_differences(manifest.get("spec"), spec or {}) \
+            if isinstance(manifest, dict) else ""
+        raise InputError(f"--resume: {folder} holds a different sweep ("
+                         + (what or "its spec, columns or number of runs differ")
+                         + "); choose another --out")
     try:
         stored = int(manifest["chunk_size"])
     except (KeyError, TypeError, ValueError) as e:
@@ -292,7 +316,7 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
     total = design.total
     column_types = results_table.columns(checked, _actuators(checked))
     identity = _identity(checked, column_types, total)
-    stored = _stored_chunk_size(folder, identity, chunk_size, resume)
+    stored = _stored_chunk_size(folder, identity, chunk_size, resume, checked.describe())
     size = stored or chunk_size or default_chunk_size(checked, total, workers)
     client, own = (_connect(scheduler, connect_timeout) if scheduler is not None
                    else (None, False))
