@@ -3,6 +3,7 @@ after a kill, a real Dask cluster, the arm with a payload, figures."""
 
 import dataclasses
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -351,44 +352,61 @@ def test_the_default_engine_is_native_simulate_where_a_compiler_is_found(
 
 
 @pytest.mark.skipif(not compiler_available(), reason="no C compiler for the native engine")
-def test_engine_auto_runs_each_controller_on_its_own_engine(tmp_path, capsys):
+def test_engine_auto_runs_each_controller_on_its_own_engine_and_resumes(tmp_path, capsys):
     from decoupled.cli import main
     from decoupled.sweep.spec import BATCHED_FROM
 
-    n = BATCHED_FROM["lqr"]
-    assert n < BATCHED_FROM["twisting"]
-    status = main(["sweep", "--controller", "lqr,twisting", "--vary",
-                   "plant_inertia=uniform:0.3:0.7", "--samples", str(n), "--out",
-                   str(tmp_path / "s"), "--no-progress", "--no-figures"])
+    n = 2 * BATCHED_FROM["lqr"]   # two batches of lqr runs on 2 workers
+    assert BATCHED_FROM["lqr"] <= n < BATCHED_FROM["twisting"]
+    argv = ["sweep", "--controller", "lqr,twisting", "--vary", "plant_inertia=uniform:0.3:0.7",
+            "--samples", str(n), "--out", str(tmp_path / "s"), "--no-progress",
+            "--no-figures", "--workers", "2"]
+    assert main(argv) == 0
     out = capsys.readouterr().out
-    assert status == 0 and f"{2 * n} runs ({2 * n} ok) in " in out, out
-    assert ", lqr batched, twisting simulate) -> " in out
+    assert f"{2 * n} runs ({2 * n} ok) in " in out and ", lqr batched, twisting simulate) -> " \
+        in out, out
     rows = _rows(tmp_path / "s")
     assert {(r["controller"], r["engine"]) for r in rows} == {("lqr", "batched"),
                                                              ("twisting", "simulate")}
-    lqr = [r for r in rows if r["controller"] == "lqr"]
-    assert all(r["step_error"] < 2e-4 for r in lqr)   # converged by step doubling
+    assert all(r["step_error"] < 2e-4 for r in rows if r["controller"] == "lqr")
+    # Each controller's own chunks: the batches, then small chunks of simulate() runs.
+    manifest = json.loads((tmp_path / "s" / "sweep.json").read_text())
+    small = math.ceil(n / 8)   # about four chunks per worker
+    assert manifest["chunk_size"] == n and manifest["simulate_chunk_size"] == small
+    chunks = sorted((tmp_path / "s" / "chunks").glob("chunk-*.parquet"))
+    assert len(chunks) == 1 + math.ceil(n / small)
+    chunks[0].unlink()    # the lqr batch
+    chunks[-1].unlink()   # the last twisting runs
+    assert main([*argv, "--resume"]) == 0
+    assert f"{n + n - (len(chunks) - 2) * small} ran now" in capsys.readouterr().out
+    assert repr(_rows(tmp_path / "s")) == repr(rows)   # simulate()'s step_error is NaN
 
 
-def test_a_resume_refused_names_the_engine_that_differs(tmp_path, monkeypatch):
-    from decoupled.compiled import c_build
+@pytest.mark.skipif(not compiler_available(), reason="no C compiler for the native engine")
+@pytest.mark.parametrize("chunk_size, engine", [(49, "simulate"), (50, "batched")])
+def test_engine_auto_weighs_the_runs_a_chunk_holds(tmp_path, chunk_size, engine):
+    from decoupled.sweep.spec import BATCHED_FROM
 
-    spec = SweepSpec(controllers=["lqr"], parameters={"plant_inertia": "values:0.3,0.5"})
-    run_sweep(check_spec(dataclasses.replace(spec, engine="batched")), tmp_path / "a",
-              workers=1, progress=False)
-    monkeypatch.setattr(c_build, "compiler_available", lambda: True)
-    with pytest.raises(InputError, match=r"\(engine: batched there, auto here\); choose"):
-        run_sweep(check_spec(spec), tmp_path / "a", workers=1, resume=True, progress=False)
-    auto = check_spec(spec)
-    assert auto.engines == (("lqr", "simulate"),)
-    monkeypatch.setattr(c_build, "compiler_available", lambda: False)
-    elsewhere = check_spec(spec)   # the same spec where no C compiler is found
-    assert elsewhere.engines == (("lqr", "batched"),)
-    folder = tmp_path / "b"
-    folder.mkdir()
-    (folder / "sweep.json").write_text(json.dumps({"identity": "another",
-                                                   "spec": auto.describe()}))
-    with pytest.raises(InputError, match=r'engines: {"lqr": "simulate"} there, {"lqr": '
-                       r'"batched"} here; engine auto runs a controller through simulate\(\) '
-                       r"only where a C compiler is found\); choose another --out$"):
-        run_sweep(elsewhere, folder, workers=1, resume=True, progress=False)
+    assert BATCHED_FROM["lqr"] == 50
+    checked = check_spec(SweepSpec(controllers=["lqr"], samples=100,
+                                   parameters={"plant_inertia": "uniform:0.3:0.7"}))
+    assert checked.engines == (("lqr", "batched"),)   # chunks of up to 1024
+    outcome = run_sweep(checked, tmp_path / "s", workers=1, chunk_size=chunk_size,
+                        progress=False)
+    assert outcome.engines == (("lqr", engine),)
+    assert {r["engine"] for r in _rows(tmp_path / "s")} == {engine}
+
+
+def test_chunks_cut_each_controller_apart_where_the_engines_mix():
+    from decoupled.sweep.design import SweepDesign
+    from decoupled.sweep.runner import chunk_bounds
+
+    checked = check_spec(SweepSpec(controllers=["lqr", "twisting", "mrac"], samples=10,
+                                   parameters={"plant_inertia": "uniform:0.3:0.7"}))
+    checked = dataclasses.replace(checked, engines=(("lqr", "batched"), ("twisting", "simulate"),
+                                                    ("mrac", "batched")))
+    design = SweepDesign(checked)
+    assert chunk_bounds(checked, design, 15) == [(0, 0, 15), (1, 15, 30)]   # one engine
+    assert chunk_bounds(checked, design, 8, 3) == [
+        (0, 0, 8), (1, 8, 10), (2, 10, 13), (3, 13, 16), (4, 16, 19), (5, 19, 20),
+        (6, 20, 28), (7, 28, 30)]

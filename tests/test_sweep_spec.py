@@ -1,5 +1,6 @@
 """Sweep specs: distributions, YAML, the checks that refuse bad specs, the run design."""
 
+import argparse
 import math
 import pathlib
 
@@ -427,3 +428,21 @@ def test_a_controller_no_random_parameter_applies_to_runs_each_point_once():
     assert [(r["controller"], r["point"], r["sample"]) for r in rows[:3]] == [
         ("lqr", 0, 0), ("lqr", 1, 0), ("mrac", 0, 0)]
     assert len({r["gamma"] for r in rows if r["controller"] == "mrac"}) == 5
+
+
+@pytest.mark.parametrize("line, engine", [("", "auto"), ("tolerance: 2.0e-4\n", "batched"),
+                                          ("max_wall_time: 30.0\n", "simulate")])
+def test_a_spec_file_names_options_as_the_flags_do(tmp_path, line, engine):
+    from decoupled.commands.sweep import spec_from_args
+    from decoupled.sweep.spec import options_in
+
+    path = tmp_path / "s.yaml"
+    path.write_text("controllers: [lqr]\n" + line)
+    assert options_in(path) == frozenset(k for k in ("tolerance", "max_wall_time") if k in line)
+    parser = argparse.ArgumentParser()
+    subparsers = parser.add_subparsers()
+    from decoupled.commands import sweep
+    sweep.add_parser(subparsers)
+    args = parser.parse_args(["sweep", str(path), "--out", str(tmp_path / "o")])
+    spec, labels, given = spec_from_args(args)
+    assert check_spec(spec, labels, given).spec.engine == engine

@@ -63,9 +63,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="finish the sweep in --out, skipping the chunks on disk")
     run.add_argument("--chunk-size", type=int, metavar="N",
-                     help="runs per chunk (a task, and a file of results; default: for the "
-                     "batched engine the runs split evenly over the workers, 16 to 1024 a "
-                     "chunk; otherwise about four chunks per worker, 1 to 64 runs each)")
+                     help="runs per chunk (a task, and a file of results; default: where a "
+                     "controller runs batched, the runs split evenly over the workers, 16 "
+                     "to 1024 a chunk; otherwise about four chunks per worker, 1 to 64 "
+                     "runs each, and each controller's own chunks where the engines mix)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-figures", action="store_true", help="do not draw the figures")
 
@@ -104,11 +105,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                          "steps doubled until converged (fastest for many runs of the "
                          "smooth controllers); simulate: one simulate() per run (error "
                          "control, 7-19 ms of CPU a run on the native engine); auto "
-                         "(default): per controller, batched from "
-                         + ", ".join(f"{n} {k}" for n, k in BATCHED_FROM.items())
-                         + " runs of it up and simulate below where the native engine "
-                         "runs (a C compiler is found), else batched; batched if a "
-                         "batched option is given, simulate with --max-wall-time")
+                         "(default): each controller batched where a chunk holds enough "
+                         "of its runs ("
+                         + ", ".join(f"{name} {n}" for name, n in BATCHED_FROM.items())
+                         + "), else through simulate() where a C compiler is found; "
+                         "batched if a batched option is given, simulate with "
+                         "--max-wall-time")
     first = ", ".join(f"{name} {n}" for name, n in FIRST_STEPS.items())
     batched.add_argument("--steps", type=int, metavar="N",
                          help="batched: first steps per run, a power of two (default per "
@@ -165,7 +167,7 @@ def spec_from_args(args):
     """
     from decoupled import controllers
     from decoupled.sweep.parameters import ALIASES
-    from decoupled.sweep.spec import SweepSpec, load_spec
+    from decoupled.sweep.spec import SweepSpec, load_spec, options_in
 
     given = [k for k in _SPEC_FLAGS if getattr(args, k, None) is not None]
     given += [k for k in (*_JOINT_FLAGS, *controllers.all_flags())
@@ -177,10 +179,11 @@ def spec_from_args(args):
             raise InputError(f"give the sweep as {args.spec} or as flags, not both (also "
                              f"given: {', '.join(_option(g) for g in given)})")
         spec = load_spec(args.spec)
+        named = options_in(args.spec)
         if not args.allow_coupled:
-            return spec, {}, frozenset()
+            return spec, {}, named
         spec.allow_coupled = True
-        return spec, {"allow_coupled": "--allow-coupled"}, frozenset({"allow_coupled"})
+        return spec, {"allow_coupled": "--allow-coupled"}, named | {"allow_coupled"}
     spec = SweepSpec()
     labels = {key: _option(key) for key in _SPEC_FLAGS if key != "controller"}
     labels.update(controllers="--controller", allow_coupled="--allow-coupled")
@@ -228,10 +231,10 @@ def _runs(n: int) -> str:
     return f"{n} run{'' if n == 1 else 's'}"
 
 
-def _engines(checked) -> str:
+def _engines(outcome) -> str:
     """The joint loop's engines in words: "engine batched", or per
     controller "lqr batched, twisting simulate"; "" for the arm."""
-    engines = dict(checked.engines)
+    engines = dict(outcome.engines)
     if len(set(engines.values())) == 1:
         return f"engine {next(iter(engines.values()))}"
     return ", ".join(f"{name} {engine}" for name, engine in engines.items())
@@ -287,7 +290,7 @@ def run(args) -> int:
         from decoupled.sweep.figures import draw_figures
 
         figures = draw_figures(outcome.folder)
-    print(summary(outcome, scheduler=args.scheduler is not None, engine=_engines(checked)))
+    print(summary(outcome, scheduler=args.scheduler is not None, engine=_engines(outcome)))
     for path in figures:
         print(f"  figure {path}")
     return 0

@@ -17,7 +17,8 @@ numbers.
 RK3), the toolkit's reference: 7–19 ms of CPU a run on the native engine,
 whatever the law, where a batch costs its steps (many for the twisting and
 PID laws) whatever its size. Engine "auto" (the default) picks one of the two
-per controller by its number of runs (:data:`decoupled.sweep.spec.BATCHED_FROM`).
+per controller by the runs of it a chunk holds
+(:data:`decoupled.sweep.spec.BATCHED_FROM`).
 """
 
 from __future__ import annotations

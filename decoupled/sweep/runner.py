@@ -44,7 +44,7 @@ from decoupled.errors import InputError
 from decoupled.fileio import atomic_path, make_folder, remove_partial_files, write_text
 from decoupled.sweep import table as results_table
 from decoupled.sweep.design import SweepDesign
-from decoupled.sweep.spec import CheckedSpec
+from decoupled.sweep.spec import MAX_BATCH, CheckedSpec, controller_engines
 
 FORMAT = 1
 """Version of the folder layout and manifest."""
@@ -66,6 +66,7 @@ class SweepOutcome:
         statuses: status -> number of runs.
         wall_time: seconds, this call.
         workers: the local processes used, or the Dask workers.
+        engines: the joint loop's (controller, engine), as they ran.
     """
 
     folder: Path
@@ -74,6 +75,8 @@ class SweepOutcome:
     statuses: dict
     wall_time: float
     workers: int
+    #: The joint loop: (controller, engine) as they ran (engine auto resolved).
+    engines: tuple[tuple[str, str], ...] = ()
 
     @property
     def results(self) -> Path:
@@ -88,11 +91,52 @@ def default_workers() -> int:
 def default_chunk_size(checked: CheckedSpec, total: int, workers: int) -> int:
     """Large batches for the batched engine — its cost per run falls with
     the batch (a step costs about 85 µs plus 0.15–0.3 µs per run) — one chunk
-    per worker up to 1024 runs; small chunks for the one-run-at-a-time
-    engines."""
+    per worker up to MAX_BATCH runs; small chunks for the one-run-at-a-time
+    engines (when no controller runs batched)."""
     if checked.loop == "joint" and "batched" in dict(checked.engines).values():
-        return min(1024, max(16, math.ceil(total / workers)))
-    return min(64, max(1, math.ceil(total / (4 * workers))))
+        return batched_chunk_size(total, workers)
+    return simulate_chunk_size(total, workers)
+
+
+def batched_chunk_size(total: int, workers: int) -> int:
+    return min(MAX_BATCH, max(16, math.ceil(total / workers)))
+
+
+def simulate_chunk_size(runs: int, workers: int) -> int:
+    """About four chunks per worker, 1 to 64 runs each: balanced, and a
+    killed sweep loses little."""
+    return min(64, max(1, math.ceil(runs / (4 * workers))))
+
+
+def _simulate_chunk_size(checked: CheckedSpec, design: SweepDesign, chunk_size: int | None,
+                         workers: int) -> int | None:
+    """The chunk size of the runs through ``simulate()`` in a sweep whose
+    controllers run on both engines (None for one engine): ``chunk_size`` if
+    given, else :func:`simulate_chunk_size` of those runs."""
+    engines = dict(checked.engines)
+    if len(set(engines.values())) < 2:
+        return None
+    runs = sum(stop - start for name, start, stop in design.controller_ranges()
+               if engines[name] == "simulate")
+    return chunk_size or simulate_chunk_size(runs, workers)
+
+
+def chunk_bounds(checked: CheckedSpec, design: SweepDesign, size: int,
+                 simulate_size: int | None = None) -> list[tuple[int, int, int]]:
+    """(chunk number, first run, one past the last run) of every chunk:
+    ``size`` runs each; with ``simulate_size`` (a sweep whose controllers
+    run on both engines) each controller's runs are cut apart, a batched
+    controller's into chunks of ``size``, the others' of ``simulate_size``."""
+    total = design.total
+    if simulate_size is None:
+        return [(k, k * size, min(total, (k + 1) * size))
+                for k in range(math.ceil(total / size))]
+    engines = dict(checked.engines)
+    starts = []
+    for controller, begin, end in design.controller_ranges():
+        step = size if engines[controller] == "batched" else simulate_size
+        starts += [(s, min(end, s + step)) for s in range(begin, end, step)]
+    return [(k, begin, stop) for k, (begin, stop) in enumerate(starts)]
 
 
 def _actuators(checked: CheckedSpec) -> int:
@@ -174,11 +218,9 @@ def _spec_differences(stored, current: dict) -> str:
     return "; ".join(words)
 
 
-def _stored_chunk_size(folder: Path, identity: str, chunk_size: int | None,
-                       resume: bool, spec: dict | None = None) -> int | None:
-    """The chunk size of the sweep already in ``folder`` (None: there is
-    none), after checking that it may be resumed (``spec``: this sweep's
-    :meth:`CheckedSpec.describe`, to name what differs); writes nothing."""
+def _manifest(folder: Path, resume: bool) -> dict | None:
+    """The manifest of the sweep already in ``folder`` (None: there is none);
+    InputError if there is one and not ``resume``; writes nothing."""
     if _exists(folder) and not folder.is_dir():
         raise InputError(f"--out {folder}: not a folder")
     manifest_path = folder / MANIFEST
@@ -191,20 +233,36 @@ def _stored_chunk_size(folder: Path, identity: str, chunk_size: int | None,
         manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as e:
         raise InputError(f"cannot read {manifest_path}: {e}") from None
-    if not isinstance(manifest, dict) or manifest.get("identity") != identity:
-        what = _spec_differences(manifest.get("spec"), spec or {}) \
-            if isinstance(manifest, dict) else ""
-        raise InputError(f"--resume: {folder} holds a different sweep ("
-                         + (what or "its spec, columns or number of runs differ")
-                         + "); choose another --out")
+    if not isinstance(manifest, dict):
+        raise InputError(f"cannot read {manifest_path}: not a sweep manifest")
+    return manifest
+
+
+def _stored_sizes(manifest: dict, folder: Path, chunk_size: int | None
+                  ) -> tuple[int, int | None]:
+    """(chunk size, simulate chunk size or None) the sweep in ``folder`` was
+    cut with; InputError for another ``chunk_size``."""
+    path = folder / MANIFEST
     try:
         stored = int(manifest["chunk_size"])
+        simulate = manifest.get("simulate_chunk_size")
+        simulate = None if simulate is None else int(simulate)
     except (KeyError, TypeError, ValueError) as e:
-        raise InputError(f"cannot read {manifest_path}: no valid chunk_size ({e!r})") from None
+        raise InputError(f"cannot read {path}: no valid chunk_size ({e!r})") from None
     if chunk_size is not None and chunk_size != stored:
         raise InputError(f"--chunk-size: the sweep in {folder} was cut into chunks of "
                          f"{stored} runs; resume it with the same (or no) --chunk-size")
-    return stored
+    return stored, simulate
+
+
+def _check_same_sweep(manifest: dict, identity: str, folder: Path, spec: dict) -> None:
+    """InputError naming what differs unless ``manifest`` is this sweep's
+    (``spec``: its :meth:`CheckedSpec.describe`)."""
+    if manifest.get("identity") != identity:
+        what = _spec_differences(manifest.get("spec"), spec)
+        raise InputError(f"--resume: {folder} holds a different sweep ("
+                         + (what or "its spec, columns or number of runs differ")
+                         + "); choose another --out")
 
 
 def _exists(path: Path) -> bool:
@@ -314,10 +372,21 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
     design = SweepDesign(checked)
     _refuse_a_controller_without_valid_runs(checked, design)
     total = design.total
+    manifest = _manifest(folder, resume)
+    stored = None if manifest is None else _stored_sizes(manifest, folder, chunk_size)
+    if checked.loop == "joint" and checked.spec.engine == "auto":
+        # Engine auto weighs a batch of a controller's runs, which is at most a chunk.
+        batch = stored[0] if stored else chunk_size or batched_chunk_size(total, workers)
+        checked = dataclasses.replace(checked, engines=controller_engines(checked, batch))
     column_types = results_table.columns(checked, _actuators(checked))
     identity = _identity(checked, column_types, total)
-    stored = _stored_chunk_size(folder, identity, chunk_size, resume, checked.describe())
-    size = stored or chunk_size or default_chunk_size(checked, total, workers)
+    if manifest is not None:
+        _check_same_sweep(manifest, identity, folder, checked.describe())
+    if stored is not None:
+        size, simulate_size = stored
+    else:
+        size = chunk_size or default_chunk_size(checked, total, workers)
+        simulate_size = _simulate_chunk_size(checked, design, chunk_size, workers)
     client, own = (_connect(scheduler, connect_timeout) if scheduler is not None
                    else (None, False))
     written = _Written()
@@ -328,13 +397,17 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
             write_text(folder / SPEC, checked.to_yaml())
             write_text(folder / MANIFEST, json.dumps({
                 "format": FORMAT, "identity": identity, "runs": total, "chunk_size": size,
+                **({} if simulate_size is None else {"simulate_chunk_size": simulate_size}),
                 "spec": checked.describe()}, indent=2, default=str) + "\n")
         written.folder(folder / CHUNKS)
         remove_partial_files(folder / CHUNKS)  # temporary files of a killed sweep
-        bounds = [(k, k * size, min(total, (k + 1) * size))
-                  for k in range(math.ceil(total / size))]
+        bounds = chunk_bounds(checked, design, size, simulate_size)
         todo = [b for b in bounds
                 if not _chunk_done(_chunk_path(folder, b[0]), b[2] - b[1])]
+        if simulate_size is not None:   # the batches, the longest tasks, first
+            batched = [(begin, end) for name, begin, end in design.controller_ranges()
+                       if dict(checked.engines)[name] == "batched"]
+            todo.sort(key=lambda b: not any(lo <= b[1] < hi for lo, hi in batched))
         done_runs = total - sum(stop - begin for _, begin, stop in todo)
         settings = _settings(checked)
 
@@ -374,7 +447,8 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
         if own:
             client.close()
     return SweepOutcome(folder=folder, runs=total, ran=total - done_runs, statuses=statuses,
-                        wall_time=time.perf_counter() - start, workers=used)
+                        wall_time=time.perf_counter() - start, workers=used,
+                        engines=checked.engines)
 
 
 def _progress_bar(total: int, initial: int, enabled: bool):

@@ -59,13 +59,15 @@ ENGINES = ("auto", "batched", "simulate")
 #: The batched engine's options: given, they make engine "auto" batched.
 BATCHED_OPTIONS = ("steps", "tolerance", "max_steps")
 
-#: Engine "auto" runs a controller batched from this many runs of it in the
-#: sweep up, through ``simulate`` (native) below: about where the two cost
-#: the same on 2 workers (README, Engines). A native ``simulate`` costs 7–19
-#: ms of CPU a run whatever the law, mostly building its loop; a batched chunk
-#: costs its steps whatever its size, and the twisting and PID laws need many.
-BATCHED_FROM = {"lead": 300, "lqr": 100, "mrac": 150, "twisting": 1500, "pid": 800}
-DEFAULT_BATCHED_FROM = 300
+#: Engine "auto" runs a controller batched where a batch of its runs (a
+#: chunk's) holds at least this many, through ``simulate`` (native) where it
+#: holds fewer: about where the two cost the same CPU (README, Engines; with
+#: 2 workers a controller's runs make two batches). A native ``simulate``
+#: costs 7–19 ms of CPU a run whatever the law, mostly building its loop; a
+#: batch costs its steps whatever its size, and the twisting and PID laws
+#: need many.
+BATCHED_FROM = {"lead": 160, "lqr": 50, "mrac": 80, "twisting": 750, "pid": 400}
+DEFAULT_BATCHED_FROM = 160
 
 DEFAULT_TOLERANCE = 2e-4
 DEFAULT_MAX_STEPS = 1 << 17
@@ -97,9 +99,10 @@ class SweepSpec:
         engine: joint loop only: "batched" (many runs per Drake simulation,
             fixed steps refined per run until converged), "simulate" (one
             ``decoupled.simulation.simulate`` per run) or "auto" (the
-            default: per controller, whichever is the faster for its number
-            of runs; see :func:`resolve_engine`, :data:`BATCHED_FROM`). The
-            checked spec's ``engines`` say which runs each controller.
+            default: per controller, whichever is the faster for the runs of
+            it a chunk holds; see :func:`resolve_engine`,
+            :func:`controller_engines`). The checked spec's ``engines`` say
+            which runs each controller.
         steps: the batched engine's first step count per run (a power of
             two; 0: the controller's default).
         tolerance: the batched engine refines a run's steps until its
@@ -194,7 +197,9 @@ class CheckedSpec:
     #: The arm models run although they fail the decoupling check.
     coupled: tuple[str, ...] = ()
     #: The joint loop: (controller, "batched" or "simulate"), the engine that
-    #: runs each controller (engine "auto" resolved per controller).
+    #: runs each controller (engine "auto" resolved per controller, for
+    #: chunks of MAX_BATCH runs; :func:`decoupled.sweep.run_sweep` resolves it
+    #: again for the chunks it cuts).
     engines: tuple[tuple[str, str], ...] = ()
 
     @property
@@ -257,6 +262,21 @@ def load_spec(path) -> SweepSpec:
     if single is not None:  # the loader would read "controllers: lqr" as ['l', 'q', 'r']
         spec.controllers = [name.strip() for name in single.split(",") if name.strip()]
     return spec
+
+
+def options_in(path) -> frozenset:
+    """The options (:data:`OPTIONS`) the spec file ``path`` names, at any
+    value: the command line takes them as given, as it takes its flags
+    (``tolerance: 2e-4``, the default, still makes engine "auto" batched)."""
+    import yaml
+
+    try:
+        root = yaml.compose(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return frozenset()   # load_spec reports it
+    if not isinstance(root, yaml.MappingNode):
+        return frozenset()
+    return frozenset(key.value for key, _ in root.value if key.value in OPTIONS)
 
 
 def _scalar_controllers(text: str) -> str | None:
@@ -388,14 +408,14 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
                           axes=tuple(axes), coupled=coupled)
     if spec.loop != "joint":
         return checked
-    return dataclasses.replace(checked, engines=_controller_engines(checked))
+    return dataclasses.replace(checked, engines=controller_engines(checked))
 
 
 def resolve_engine(spec: SweepSpec, controller_names, given=frozenset()) -> str:
     """``spec``'s joint-loop engine once its options are read: "auto"
     becomes "batched" if a batched option (:data:`BATCHED_OPTIONS`) is given
     or set, "simulate" if ``max_wall_time`` is, or if a controller has no
-    batched law; otherwise it stays "auto" (see :func:`_controller_engines`)."""
+    batched law; otherwise it stays "auto" (see :func:`controller_engines`)."""
     if spec.engine != "auto":
         return spec.engine
     if any(_option_set(spec, name, given) for name in BATCHED_OPTIONS):
@@ -428,11 +448,18 @@ def _has_batched_law(name: str) -> bool:
     return type(controllers.spec(name)).batched is not controllers.ControllerSpec.batched
 
 
-def _controller_engines(checked: CheckedSpec) -> tuple[tuple[str, str], ...]:
+#: The most runs a batched chunk holds (``decoupled.sweep.runner``).
+MAX_BATCH = 1024
+
+
+def controller_engines(checked: CheckedSpec, batch: int = MAX_BATCH
+                       ) -> tuple[tuple[str, str], ...]:
     """(controller, engine) for each controller of a joint-loop sweep: its
-    engine, or for "auto" "batched" from :data:`BATCHED_FROM` runs of the
-    controller up and "simulate" below, where ``simulate`` runs on the native
-    engine (a C compiler is found); "batched" everywhere else."""
+    engine, or for "auto" "batched" where a batch of its runs — all of them,
+    at most ``batch``, the sweep's chunk size — holds :data:`BATCHED_FROM`
+    runs or more, and "simulate" (one native ``simulate()`` a run) where it
+    holds fewer and a C compiler is found; "batched" without one. A batch
+    costs its steps whatever its size, a ``simulate()`` its run."""
     engine = checked.spec.engine
     if engine != "auto":
         return tuple((name, engine) for name in checked.controllers)
@@ -443,8 +470,8 @@ def _controller_engines(checked: CheckedSpec) -> tuple[tuple[str, str], ...]:
     if check_engine("auto", default_simulator_config()) != "native":
         return tuple((name, "batched") for name in checked.controllers)
     runs = {name: stop - start for name, start, stop in SweepDesign(checked).controller_ranges()}
-    return tuple((name, "batched" if runs[name] >= BATCHED_FROM.get(name, DEFAULT_BATCHED_FROM)
-                  else "simulate") for name in checked.controllers)
+    return tuple((name, "batched" if min(runs[name], batch) >= BATCHED_FROM.get(
+        name, DEFAULT_BATCHED_FROM) else "simulate") for name in checked.controllers)
 
 
 def _check_lead_gain(axes, label) -> None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import inspect
 import math
 import sys
+import threading
 
 from pydrake.common import cpp_template
 from pydrake.symbolic import Expression, if_then_else
@@ -22,6 +23,9 @@ from pydrake.symbolic import pow as symbolic_pow
 
 #: The scalar types of the project's LeafSystem templates.
 SCALARS = (float, Expression)
+
+
+_INSTANTIATING = threading.RLock()
 
 
 def _module_of_frame(frame=2):
@@ -36,12 +40,13 @@ def default_instantiation(template):
     ``inspect.stack()``: it reads the source line of every frame of the call
     stack, 60 frames deep at import, 20 ms per template. This finds the same
     module (that of the frame two up) from the frame alone."""
-    original = cpp_template._get_module_from_stack
-    cpp_template._get_module_from_stack = _module_of_frame
-    try:
-        return template[None]
-    finally:
-        cpp_template._get_module_from_stack = original
+    with _INSTANTIATING:   # one swap at a time, so that each restores pydrake's
+        original = cpp_template._get_module_from_stack
+        cpp_template._get_module_from_stack = _module_of_frame
+        try:
+            return template[None]
+        finally:
+            cpp_template._get_module_from_stack = original
 
 
 def with_sign_of(x: Expression, magnitude) -> Expression:
