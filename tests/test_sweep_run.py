@@ -372,13 +372,14 @@ def test_engine_auto_runs_each_controller_on_its_own_engine_and_resumes(tmp_path
     # Each controller's own chunks: the batches, then small chunks of simulate() runs.
     manifest = json.loads((tmp_path / "s" / "sweep.json").read_text())
     small = math.ceil(n / 8)   # about four chunks per worker
-    assert manifest["chunk_size"] == n and manifest["simulate_chunk_size"] == small
+    assert manifest["chunk_size"] is None
+    assert manifest["chunk_sizes"] == {"lqr": n // 2, "twisting": small}
     chunks = sorted((tmp_path / "s" / "chunks").glob("chunk-*.parquet"))
-    assert len(chunks) == 1 + math.ceil(n / small)
-    chunks[0].unlink()    # the lqr batch
+    assert len(chunks) == 2 + math.ceil(n / small)
+    chunks[0].unlink()    # an lqr batch
     chunks[-1].unlink()   # the last twisting runs
     assert main([*argv, "--resume"]) == 0
-    assert f"{n + n - (len(chunks) - 2) * small} ran now" in capsys.readouterr().out
+    assert f"{n // 2 + n - (len(chunks) - 3) * small} ran now" in capsys.readouterr().out
     assert repr(_rows(tmp_path / "s")) == repr(rows)   # simulate()'s step_error is NaN
 
 
@@ -397,16 +398,19 @@ def test_engine_auto_weighs_the_runs_a_chunk_holds(tmp_path, chunk_size, engine)
     assert {r["engine"] for r in _rows(tmp_path / "s")} == {engine}
 
 
-def test_chunks_cut_each_controller_apart_where_the_engines_mix():
+def test_a_joint_sweeps_chunks_hold_one_controller_each_sized_for_its_engine():
     from decoupled.sweep.design import SweepDesign
-    from decoupled.sweep.runner import chunk_bounds
+    from decoupled.sweep.runner import chunk_bounds, chunk_sizes
 
-    checked = check_spec(SweepSpec(controllers=["lqr", "twisting", "mrac"], samples=10,
+    checked = check_spec(SweepSpec(controllers=["lqr", "twisting", "mrac"], samples=40,
                                    parameters={"plant_inertia": "uniform:0.3:0.7"}))
     checked = dataclasses.replace(checked, engines=(("lqr", "batched"), ("twisting", "simulate"),
                                                     ("mrac", "batched")))
     design = SweepDesign(checked)
-    assert chunk_bounds(checked, design, 15) == [(0, 0, 15), (1, 15, 30)]   # one engine
-    assert chunk_bounds(checked, design, 8, 3) == [
-        (0, 0, 8), (1, 8, 10), (2, 10, 13), (3, 13, 16), (4, 16, 19), (5, 19, 20),
-        (6, 20, 28), (7, 28, 30)]
+    # Batched: one chunk a worker (at least 16 runs); simulate(): about four a worker.
+    assert chunk_sizes(checked, design, 2) == {"lqr": 20, "twisting": 5, "mrac": 20}
+    assert chunk_sizes(checked, design, 2, chunk_size=7) == dict.fromkeys(
+        ("lqr", "twisting", "mrac"), 7)
+    assert chunk_bounds(design, 50) == [(0, 0, 50), (1, 50, 100), (2, 100, 120)]  # the arm's
+    assert chunk_bounds(design, sizes={"lqr": 30, "twisting": 15, "mrac": 40}) == [
+        (0, 0, 30), (1, 30, 40), (2, 40, 55), (3, 55, 70), (4, 70, 80), (5, 80, 120)]

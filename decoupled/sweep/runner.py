@@ -89,17 +89,15 @@ def default_workers() -> int:
 
 
 def default_chunk_size(checked: CheckedSpec, total: int, workers: int) -> int:
-    """Large batches for the batched engine — its cost per run falls with
-    the batch (a step costs about 85 µs plus 0.15–0.3 µs per run) — one chunk
-    per worker up to MAX_BATCH runs; small chunks for the one-run-at-a-time
-    engines (when no controller runs batched)."""
-    if checked.loop == "joint" and "batched" in dict(checked.engines).values():
-        return batched_chunk_size(total, workers)
+    """The arm loop's chunk size (one run at a time): :func:`simulate_chunk_size`."""
     return simulate_chunk_size(total, workers)
 
 
-def batched_chunk_size(total: int, workers: int) -> int:
-    return min(MAX_BATCH, max(16, math.ceil(total / workers)))
+def batched_chunk_size(runs: int, workers: int) -> int:
+    """Large batches — a batch's cost per run falls with its size (a step
+    costs about 85 µs plus 0.15–0.3 µs per run) — one chunk per worker, 16
+    to MAX_BATCH runs."""
+    return min(MAX_BATCH, max(16, math.ceil(runs / workers)))
 
 
 def simulate_chunk_size(runs: int, workers: int) -> int:
@@ -108,35 +106,30 @@ def simulate_chunk_size(runs: int, workers: int) -> int:
     return min(64, max(1, math.ceil(runs / (4 * workers))))
 
 
-def _simulate_chunk_size(checked: CheckedSpec, design: SweepDesign, chunk_size: int | None,
-                         workers: int) -> int | None:
-    """The chunk size of the runs through ``simulate()`` in a sweep whose
-    controllers run on both engines (None for one engine): ``chunk_size`` if
-    given, else :func:`simulate_chunk_size` of those runs."""
+def chunk_sizes(checked: CheckedSpec, design: SweepDesign, workers: int,
+                chunk_size: int | None = None) -> dict[str, int]:
+    """Each controller's chunk size in a joint-loop sweep: ``chunk_size``,
+    or by default its runs split for its engine (:func:`batched_chunk_size`,
+    :func:`simulate_chunk_size`)."""
     engines = dict(checked.engines)
-    if len(set(engines.values())) < 2:
-        return None
-    runs = sum(stop - start for name, start, stop in design.controller_ranges()
-               if engines[name] == "simulate")
-    return chunk_size or simulate_chunk_size(runs, workers)
+    return {name: chunk_size or (batched_chunk_size if engines[name] == "batched" else
+                                 simulate_chunk_size)(stop - start, workers)
+            for name, start, stop in design.controller_ranges()}
 
 
-def chunk_bounds(checked: CheckedSpec, design: SweepDesign, size: int,
-                 simulate_size: int | None = None) -> list[tuple[int, int, int]]:
-    """(chunk number, first run, one past the last run) of every chunk:
-    ``size`` runs each; with ``simulate_size`` (a sweep whose controllers
-    run on both engines) each controller's runs are cut apart, a batched
-    controller's into chunks of ``size``, the others' of ``simulate_size``."""
+def chunk_bounds(design: SweepDesign, size: int | None = None,
+                 sizes: dict[str, int] | None = None) -> list[tuple[int, int, int]]:
+    """(chunk number, first run, one past the last run) of every chunk: of
+    ``size`` runs across the controllers, or each controller's runs cut
+    apart into chunks of ``sizes[controller]`` (a joint loop's, since
+    engine auto)."""
     total = design.total
-    if simulate_size is None:
+    if sizes is None:
         return [(k, k * size, min(total, (k + 1) * size))
                 for k in range(math.ceil(total / size))]
-    engines = dict(checked.engines)
-    starts = []
-    for controller, begin, end in design.controller_ranges():
-        step = size if engines[controller] == "batched" else simulate_size
-        starts += [(s, min(end, s + step)) for s in range(begin, end, step)]
-    return [(k, begin, stop) for k, (begin, stop) in enumerate(starts)]
+    spans = [(s, min(end, s + sizes[name])) for name, begin, end in design.controller_ranges()
+             for s in range(begin, end, sizes[name])]
+    return [(k, begin, stop) for k, (begin, stop) in enumerate(spans)]
 
 
 def _actuators(checked: CheckedSpec) -> int:
@@ -239,20 +232,26 @@ def _manifest(folder: Path, resume: bool) -> dict | None:
 
 
 def _stored_sizes(manifest: dict, folder: Path, chunk_size: int | None
-                  ) -> tuple[int, int | None]:
-    """(chunk size, simulate chunk size or None) the sweep in ``folder`` was
-    cut with; InputError for another ``chunk_size``."""
+                  ) -> tuple[int | None, dict[str, int] | None]:
+    """(chunk size, per-controller chunk sizes) the sweep in ``folder`` was
+    cut with: one of them, the other None (the chunk size None where the
+    controllers' sizes were the defaults); InputError for another
+    ``chunk_size``."""
     path = folder / MANIFEST
     try:
-        stored = int(manifest["chunk_size"])
-        simulate = manifest.get("simulate_chunk_size")
-        simulate = None if simulate is None else int(simulate)
-    except (KeyError, TypeError, ValueError) as e:
+        stored = manifest.get("chunk_size")
+        stored = None if stored is None else int(stored)
+        sizes = manifest.get("chunk_sizes")
+        sizes = None if sizes is None else {str(k): int(v) for k, v in sizes.items()}
+        if stored is None and sizes is None:
+            raise KeyError("chunk_size")
+    except (AttributeError, KeyError, TypeError, ValueError) as e:
         raise InputError(f"cannot read {path}: no valid chunk_size ({e!r})") from None
     if chunk_size is not None and chunk_size != stored:
-        raise InputError(f"--chunk-size: the sweep in {folder} was cut into chunks of "
-                         f"{stored} runs; resume it with the same (or no) --chunk-size")
-    return stored, simulate
+        cut = f"chunks of {stored} runs" if stored else "each controller's default chunks"
+        raise InputError(f"--chunk-size: the sweep in {folder} was cut into {cut}; resume "
+                         "it with the same (or no) --chunk-size")
+    return (None if sizes is not None else stored), sizes
 
 
 def _check_same_sweep(manifest: dict, identity: str, folder: Path, spec: dict) -> None:
@@ -373,38 +372,42 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
     _refuse_a_controller_without_valid_runs(checked, design)
     total = design.total
     manifest = _manifest(folder, resume)
-    stored = None if manifest is None else _stored_sizes(manifest, folder, chunk_size)
+    stored_size, stored_sizes = (None, None) if manifest is None else \
+        _stored_sizes(manifest, folder, chunk_size)
     if checked.loop == "joint" and checked.spec.engine == "auto":
-        # Engine auto weighs a batch of a controller's runs, which is at most a chunk.
-        batch = stored[0] if stored else chunk_size or batched_chunk_size(total, workers)
+        # Engine auto weighs the batch a controller's runs would make: a chunk.
+        batch = stored_sizes or stored_size or {
+            name: chunk_size or batched_chunk_size(stop - start, workers)
+            for name, start, stop in design.controller_ranges()}
         checked = dataclasses.replace(checked, engines=controller_engines(checked, batch))
     column_types = results_table.columns(checked, _actuators(checked))
     identity = _identity(checked, column_types, total)
     if manifest is not None:
         _check_same_sweep(manifest, identity, folder, checked.describe())
-    if stored is not None:
-        size, simulate_size = stored
+    if manifest is not None:
+        size, sizes = stored_size, stored_sizes
+    elif checked.loop == "joint":
+        size, sizes = chunk_size, chunk_sizes(checked, design, workers, chunk_size)
     else:
-        size = chunk_size or default_chunk_size(checked, total, workers)
-        simulate_size = _simulate_chunk_size(checked, design, chunk_size, workers)
+        size, sizes = chunk_size or default_chunk_size(checked, total, workers), None
     client, own = (_connect(scheduler, connect_timeout) if scheduler is not None
                    else (None, False))
     written = _Written()
     try:
         written.folder(folder)
-        if stored is None:
+        if manifest is None:
             written.files += [folder / SPEC, folder / MANIFEST]
             write_text(folder / SPEC, checked.to_yaml())
             write_text(folder / MANIFEST, json.dumps({
                 "format": FORMAT, "identity": identity, "runs": total, "chunk_size": size,
-                **({} if simulate_size is None else {"simulate_chunk_size": simulate_size}),
+                **({} if sizes is None else {"chunk_sizes": sizes}),
                 "spec": checked.describe()}, indent=2, default=str) + "\n")
         written.folder(folder / CHUNKS)
         remove_partial_files(folder / CHUNKS)  # temporary files of a killed sweep
-        bounds = chunk_bounds(checked, design, size, simulate_size)
+        bounds = chunk_bounds(design, size, sizes)
         todo = [b for b in bounds
                 if not _chunk_done(_chunk_path(folder, b[0]), b[2] - b[1])]
-        if simulate_size is not None:   # the batches, the longest tasks, first
+        if sizes is not None:   # the batches, the longest tasks, first
             batched = [(begin, end) for name, begin, end in design.controller_ranges()
                        if dict(checked.engines)[name] == "batched"]
             todo.sort(key=lambda b: not any(lo <= b[1] < hi for lo, hi in batched))

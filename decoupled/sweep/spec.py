@@ -452,14 +452,15 @@ def _has_batched_law(name: str) -> bool:
 MAX_BATCH = 1024
 
 
-def controller_engines(checked: CheckedSpec, batch: int = MAX_BATCH
+def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH
                        ) -> tuple[tuple[str, str], ...]:
     """(controller, engine) for each controller of a joint-loop sweep: its
     engine, or for "auto" "batched" where a batch of its runs — all of them,
-    at most ``batch``, the sweep's chunk size — holds :data:`BATCHED_FROM`
-    runs or more, and "simulate" (one native ``simulate()`` a run) where it
-    holds fewer and a C compiler is found; "batched" without one. A batch
-    costs its steps whatever its size, a ``simulate()`` its run."""
+    at most ``batch`` (the chunk size, or per controller a mapping) — holds
+    :data:`BATCHED_FROM` runs or more, and "simulate" (one native
+    ``simulate()`` a run) where it holds fewer and a C compiler is found;
+    "batched" without one. A batch costs its steps whatever its size, a
+    ``simulate()`` its run."""
     engine = checked.spec.engine
     if engine != "auto":
         return tuple((name, engine) for name in checked.controllers)
@@ -470,7 +471,8 @@ def controller_engines(checked: CheckedSpec, batch: int = MAX_BATCH
     if check_engine("auto", default_simulator_config()) != "native":
         return tuple((name, "batched") for name in checked.controllers)
     runs = {name: stop - start for name, start, stop in SweepDesign(checked).controller_ranges()}
-    return tuple((name, "batched" if min(runs[name], batch) >= BATCHED_FROM.get(
+    size = batch if isinstance(batch, dict) else dict.fromkeys(runs, batch)
+    return tuple((name, "batched" if min(runs[name], size[name]) >= BATCHED_FROM.get(
         name, DEFAULT_BATCHED_FROM) else "simulate") for name in checked.controllers)
 
 
