@@ -135,11 +135,16 @@ def test_dask_gives_the_local_table(tmp_path):
 
     checked = _checked(samples=3)
     run_sweep(checked, tmp_path / "local", workers=1, progress=False)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+    with LocalCluster(n_workers=3, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster, Client(cluster) as client:
         outcome = run_sweep(checked, tmp_path / "dask", scheduler=cluster.scheduler_address,
                             chunk_size=3, progress=False)
-        assert outcome.workers == 2 and client.status == "running"
+        assert outcome.workers == 3 and client.status == "running"
+        # Default chunks are cut for the cluster's workers, not this machine's CPUs.
+        many = _checked(samples=30)   # 60 runs a controller
+        run_sweep(many, tmp_path / "cut", scheduler=client, progress=False)
+        manifest = json.loads((tmp_path / "cut" / "sweep.json").read_text())
+        assert manifest["chunk_sizes"] == {"lqr": 20, "mrac": 20}
     assert _rows(tmp_path / "dask") == _rows(tmp_path / "local")
 
 

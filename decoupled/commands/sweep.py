@@ -56,7 +56,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     run = parser.add_argument_group("running")
     run.add_argument("--out", required=True, metavar="DIR", help="output folder")
     run.add_argument("--workers", type=int, metavar="N",
-                     help="local worker processes (default: one per CPU)")
+                     help="local worker processes (default: one per CPU); with --scheduler, "
+                     "the workers the chunks are cut for (default: the cluster's)")
     run.add_argument("--scheduler", metavar="ADDRESS",
                      help="run on a Dask cluster: its scheduler's address, e.g. "
                      "tcp://10.0.0.5:8786 (needs dask[distributed])")

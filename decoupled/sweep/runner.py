@@ -332,42 +332,12 @@ def _refuse_a_controller_without_valid_runs(checked: CheckedSpec, design: SweepD
             raise InputError(f"{controller}: {runs} refused: {reason}")
 
 
-def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
-              scheduler=None, resume: bool = False, chunk_size: int | None = None,
-              progress: bool = True, connect_timeout: float = 10.0) -> SweepOutcome:
-    """Runs every run of ``checked`` not yet on disk in ``folder`` and writes
-    ``folder/results.parquet`` (see the module docstring).
-
-    Args:
-        checked: the sweep, from :func:`decoupled.sweep.check_spec`.
-        folder: where the table, its chunks, ``spec.yaml`` and ``sweep.json``
-            go (created; a relative path is relative to the working folder).
-        workers: local processes (default: the CPUs this process may use);
-            1 runs in this process.
-        scheduler: a ``dask.distributed`` scheduler address (or Client)
-            instead of local processes.
-        resume: finish the sweep already in ``folder``.
-        chunk_size: runs per chunk (default: see :func:`default_chunk_size`).
-        progress: a tqdm progress bar on stderr (runs, runs/s, time left).
-        connect_timeout: seconds to wait for the Dask scheduler.
-
-    Raises:
-        InputError: bad workers or chunk size, a scheduler that cannot be
-            reached, a folder that cannot be written, holds another sweep,
-            or a sweep without ``resume`` — each before anything is written.
-    """
-    start = time.perf_counter()
-    if not str(folder).strip():
-        raise InputError("--out: the output folder is empty")
-    folder = Path(folder)
-    workers = default_workers() if workers is None else workers
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers!r}")
-    if chunk_size is not None and (isinstance(chunk_size, bool)
-                                   or not isinstance(chunk_size, int) or chunk_size < 1):
-        raise InputError(f"--chunk-size must be at least 1, got {chunk_size!r}")
-    if isinstance(scheduler, str):
-        _check_address(scheduler)
+def _plan(checked: CheckedSpec, folder: Path, resume: bool, chunk_size: int | None,
+          workers: int):
+    """What :func:`run_sweep` runs, checked against ``folder`` before anything
+    is written: (the spec with its engines, its design, the folder's
+    manifest or None, the identity, the column types, the chunk size and the
+    per-controller chunk sizes)."""
     design = SweepDesign(checked)
     _refuse_a_controller_without_valid_runs(checked, design)
     total = design.total
@@ -390,8 +360,58 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
         size, sizes = chunk_size, chunk_sizes(checked, design, workers, chunk_size)
     else:
         size, sizes = chunk_size or default_chunk_size(checked, total, workers), None
+    return checked, design, manifest, identity, column_types, size, sizes
+
+
+def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
+              scheduler=None, resume: bool = False, chunk_size: int | None = None,
+              progress: bool = True, connect_timeout: float = 10.0) -> SweepOutcome:
+    """Runs every run of ``checked`` not yet on disk in ``folder`` and writes
+    ``folder/results.parquet`` (see the module docstring).
+
+    Args:
+        checked: the sweep, from :func:`decoupled.sweep.check_spec`.
+        folder: where the table, its chunks, ``spec.yaml`` and ``sweep.json``
+            go (created; a relative path is relative to the working folder).
+        workers: local processes (default: the CPUs this process may use);
+            1 runs in this process. With ``scheduler``, the workers the
+            chunks are cut for (default: the cluster's when it is reached).
+        scheduler: a ``dask.distributed`` scheduler address (or Client)
+            instead of local processes.
+        resume: finish the sweep already in ``folder``.
+        chunk_size: runs per chunk (default: see :func:`default_chunk_size`).
+        progress: a tqdm progress bar on stderr (runs, runs/s, time left).
+        connect_timeout: seconds to wait for the Dask scheduler.
+
+    Raises:
+        InputError: bad workers or chunk size, a scheduler that cannot be
+            reached, a folder that cannot be written, holds another sweep,
+            or a sweep without ``resume`` — each before anything is written.
+    """
+    start = time.perf_counter()
+    if not str(folder).strip():
+        raise InputError("--out: the output folder is empty")
+    folder = Path(folder)
+    given_workers, workers = workers, default_workers() if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers!r}")
+    if chunk_size is not None and (isinstance(chunk_size, bool)
+                                   or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise InputError(f"--chunk-size must be at least 1, got {chunk_size!r}")
+    if isinstance(scheduler, str):
+        _check_address(scheduler)
     client, own = (_connect(scheduler, connect_timeout) if scheduler is not None
                    else (None, False))
+    try:
+        if client is not None and given_workers is None:   # chunks for the cluster's workers
+            workers = max(1, len(client.scheduler_info().get("workers", {})))
+        checked, design, manifest, identity, column_types, size, sizes = _plan(
+            checked, folder, resume, chunk_size, workers)
+    except BaseException:
+        if own:
+            client.close()
+        raise
+    total = design.total
     written = _Written()
     try:
         written.folder(folder)
