@@ -366,7 +366,13 @@ def test_a_controller_without_a_batched_law_needs_the_simulate_engine(monkeypatc
         check_spec(_spec(controllers=["plain"], engine="batched"))
     assert check_spec(_spec(controllers=["plain"], engine="simulate")).controllers == ("plain",)
     monkeypatch.setattr(c_build, "compiler_available", lambda: False)
-    assert check_spec(_spec(controllers=["plain"])).spec.engine == "simulate"
+    # Engine auto: that controller through simulate(), the others as they would run.
+    checked = check_spec(_spec(controllers=["plain", "lqr"], samples=200,
+                               parameters={"plant_inertia": "uniform:0.3:0.7"}))
+    assert checked.engines == (("plain", "simulate"), ("lqr", "batched"))
+    monkeypatch.setattr(c_build, "compiler_available", lambda: True)
+    assert check_spec(_spec(controllers=["plain", "lqr"])).engines == (
+        ("plain", "simulate"), ("lqr", "simulate"))   # 1 run of lqr: simulate() where native
 
 
 @pytest.mark.parametrize("native", [True, False])

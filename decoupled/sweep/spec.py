@@ -414,14 +414,13 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
 def resolve_engine(spec: SweepSpec, controller_names, given=frozenset()) -> str:
     """``spec``'s joint-loop engine once its options are read: "auto"
     becomes "batched" if a batched option (:data:`BATCHED_OPTIONS`) is given
-    or set, "simulate" if ``max_wall_time`` is, or if a controller has no
-    batched law; otherwise it stays "auto" (see :func:`controller_engines`)."""
+    or set, "simulate" if ``max_wall_time`` is; otherwise it stays "auto"
+    (see :func:`controller_engines`)."""
     if spec.engine != "auto":
         return spec.engine
     if any(_option_set(spec, name, given) for name in BATCHED_OPTIONS):
         return "batched"
-    if _option_set(spec, "max_wall_time", given) or \
-            any(not _has_batched_law(n) for n in controller_names):
+    if _option_set(spec, "max_wall_time", given):
         return "simulate"
     return "auto"
 
@@ -459,8 +458,9 @@ def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH
     at most ``batch`` (the chunk size, or per controller a mapping) — holds
     :data:`BATCHED_FROM` runs or more, and "simulate" (one native
     ``simulate()`` a run) where it holds fewer and a C compiler is found;
-    "batched" without one. A batch costs its steps whatever its size, a
-    ``simulate()`` its run."""
+    "batched" without one; "simulate" always for a controller without a
+    batched law. A batch costs its steps whatever its size, a ``simulate()``
+    its run."""
     engine = checked.spec.engine
     if engine != "auto":
         return tuple((name, engine) for name in checked.controllers)
@@ -468,12 +468,18 @@ def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH
     from decoupled.simulation import default_simulator_config
     from decoupled.sweep.design import SweepDesign
 
-    if check_engine("auto", default_simulator_config()) != "native":
-        return tuple((name, "batched") for name in checked.controllers)
+    native = check_engine("auto", default_simulator_config()) == "native"
     runs = {name: stop - start for name, start, stop in SweepDesign(checked).controller_ranges()}
     size = batch if isinstance(batch, dict) else dict.fromkeys(runs, batch)
-    return tuple((name, "batched" if min(runs[name], size[name]) >= BATCHED_FROM.get(
-        name, DEFAULT_BATCHED_FROM) else "simulate") for name in checked.controllers)
+
+    def engine_of(name):
+        if not _has_batched_law(name):
+            return "simulate"
+        if not native:
+            return "batched"
+        return "batched" if min(runs[name], size[name]) >= BATCHED_FROM.get(
+            name, DEFAULT_BATCHED_FROM) else "simulate"
+    return tuple((name, engine_of(name)) for name in checked.controllers)
 
 
 def _check_lead_gain(axes, label) -> None:
