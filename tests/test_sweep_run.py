@@ -419,3 +419,12 @@ def test_a_joint_sweeps_chunks_hold_one_controller_each_sized_for_its_engine():
     assert chunk_bounds(design, 50) == [(0, 0, 50), (1, 50, 100), (2, 100, 120)]  # the arm's
     assert chunk_bounds(design, sizes={"lqr": 30, "twisting": 15, "mrac": 40}) == [
         (0, 0, 30), (1, 30, 40), (2, 40, 55), (3, 55, 70), (4, 70, 80), (5, 80, 120)]
+
+
+def test_a_resume_with_another_controller_is_refused_naming_it(tmp_path):
+    spec = SweepSpec(controllers=["lqr"], parameters={"plant_inertia": "values:0.3,0.5"})
+    run_sweep(check_spec(spec), tmp_path / "a", workers=1, progress=False)
+    more = dataclasses.replace(spec, controllers=["lqr", "mrac"])
+    with pytest.raises(InputError, match=r"holds a different sweep \(controllers: "
+                       r'\["lqr"\] there, \["lqr", "mrac"\] here'):
+        run_sweep(check_spec(more), tmp_path / "a", workers=1, resume=True, progress=False)

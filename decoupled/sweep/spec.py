@@ -477,7 +477,8 @@ def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH
             return "simulate"
         if not native:
             return "batched"
-        return "batched" if min(runs[name], size[name]) >= BATCHED_FROM.get(
+        # A controller a resumed folder's sizes do not name: that sweep is another.
+        return "batched" if min(runs[name], size.get(name, MAX_BATCH)) >= BATCHED_FROM.get(
             name, DEFAULT_BATCHED_FROM) else "simulate"
     return tuple((name, engine_of(name)) for name in checked.controllers)
 
