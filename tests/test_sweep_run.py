@@ -428,3 +428,18 @@ def test_a_resume_with_another_controller_is_refused_naming_it(tmp_path):
     with pytest.raises(InputError, match=r"holds a different sweep \(controllers: "
                        r'\["lqr"\] there, \["lqr", "mrac"\] here'):
         run_sweep(check_spec(more), tmp_path / "a", workers=1, resume=True, progress=False)
+
+
+@pytest.mark.parametrize("sizes", [
+    {"chunk_size": 0}, {"chunk_size": None, "chunk_sizes": {"lqr": 0}},
+    {"chunk_size": None, "chunk_sizes": "x"}, {"chunk_size": None}])
+def test_a_manifest_without_valid_chunk_sizes_is_refused(tmp_path, sizes):
+    spec = check_spec(SweepSpec(controllers=["lqr"],
+                                parameters={"plant_inertia": "values:0.3,0.5"}))
+    run_sweep(spec, tmp_path / "a", workers=1, progress=False)
+    path = tmp_path / "a" / "sweep.json"
+    manifest = json.loads(path.read_text())
+    manifest.pop("chunk_sizes")
+    path.write_text(json.dumps({**manifest, **sizes}))
+    with pytest.raises(InputError, match=r"sweep.json: no valid chunk_size"):
+        run_sweep(spec, tmp_path / "a", workers=1, resume=True, progress=False)

@@ -245,6 +245,9 @@ def _stored_sizes(manifest: dict, folder: Path, chunk_size: int | None
         sizes = None if sizes is None else {str(k): int(v) for k, v in sizes.items()}
         if stored is None and sizes is None:
             raise KeyError("chunk_size")
+        if any(n < 1 for n in [*([stored] if stored is not None else []),
+                               *(sizes or {}).values()]):
+            raise ValueError("a chunk size below 1")
     except (AttributeError, KeyError, TypeError, ValueError) as e:
         raise InputError(f"cannot read {path}: no valid chunk_size ({e!r})") from None
     if chunk_size is not None and chunk_size != stored:
