@@ -101,6 +101,20 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_table(tmp_path):
     assert _rows(tmp_path / "killed") == _rows(tmp_path / "whole")
 
 
+def test_resume_reruns_a_chunk_file_that_holds_other_runs(tmp_path):
+    # A chunk of another layout (e.g. a folder of an earlier version, cut
+    # otherwise) can have the right number of rows: its runs must be the chunk's.
+    checked = _checked()
+    run_sweep(checked, tmp_path / "whole", workers=1, progress=False)
+    run_sweep(checked, tmp_path / "cut", workers=1, chunk_size=4, progress=False)
+    chunks = tmp_path / "cut" / "chunks"
+    (chunks / "chunk-000001.parquet").write_bytes((chunks / "chunk-000004.parquet").read_bytes())
+    (tmp_path / "cut" / "results.parquet").unlink()
+    outcome = run_sweep(checked, tmp_path / "cut", workers=1, resume=True, progress=False)
+    assert outcome.ran == 4
+    assert _rows(tmp_path / "cut") == _rows(tmp_path / "whole")
+
+
 def test_sigterm_stops_a_sweep_with_143_and_resume_finishes_it(tmp_path):
     import pyarrow.parquet as pq
 

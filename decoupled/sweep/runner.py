@@ -180,14 +180,20 @@ def _chunk_path(folder: Path, k: int) -> Path:
     return folder / CHUNKS / f"chunk-{k:06d}.parquet"
 
 
-def _chunk_done(path: Path, rows: int) -> bool:
+def _chunk_done(path: Path, begin: int, stop: int) -> bool:
+    """Whether ``path`` holds the results of runs ``begin`` to ``stop - 1``,
+    in order: the right number of rows is not enough, as a chunk of another
+    layout (a folder of an earlier version) can have as many."""
     import pyarrow.parquet as pq
 
     if not path.is_file():
         return False
     try:
-        return pq.read_metadata(path).num_rows == rows
-    except Exception:  # a file that is not Parquet: run the chunk again
+        if pq.read_metadata(path).num_rows != stop - begin:
+            return False
+        return pq.read_table(path, columns=["run"]).column("run").to_pylist() == \
+            list(range(begin, stop))
+    except Exception:  # a file that is not Parquet, or has no run column: run it again
         return False
 
 
@@ -428,8 +434,7 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
         written.folder(folder / CHUNKS)
         remove_partial_files(folder / CHUNKS)  # temporary files of a killed sweep
         bounds = chunk_bounds(design, size, sizes)
-        todo = [b for b in bounds
-                if not _chunk_done(_chunk_path(folder, b[0]), b[2] - b[1])]
+        todo = [b for b in bounds if not _chunk_done(_chunk_path(folder, b[0]), b[1], b[2])]
         if sizes is not None:   # the batches, the longest tasks, first
             batched = [(begin, end) for name, begin, end in design.controller_ranges()
                        if dict(checked.engines)[name] == "batched"]
