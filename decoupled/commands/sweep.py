@@ -64,10 +64,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true",
                      help="finish the sweep in --out, skipping the chunks on disk")
     run.add_argument("--chunk-size", type=int, metavar="N",
-                     help="runs per chunk (a task, and a file of results; default: where a "
-                     "controller runs batched, the runs split evenly over the workers, 16 "
-                     "to 1024 a chunk; otherwise about four chunks per worker, 1 to 64 "
-                     "runs each, and each controller's own chunks where the engines mix)")
+                     help="runs per chunk (a task, and a file of results; a joint sweep's "
+                     "chunk holds one controller's runs; default: a batched controller's "
+                     "runs split evenly over the workers, 16 to 1024 a chunk; otherwise "
+                     "about four chunks per worker, 1 to 64 runs each)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-figures", action="store_true", help="do not draw the figures")
 

@@ -257,9 +257,11 @@ def _stored_sizes(manifest: dict, folder: Path, chunk_size: int | None
     except (AttributeError, KeyError, TypeError, ValueError) as e:
         raise InputError(f"cannot read {path}: no valid chunk_size ({e!r})") from None
     if chunk_size is not None and chunk_size != stored:
-        cut = f"chunks of {stored} runs" if stored else "each controller's default chunks"
-        raise InputError(f"--chunk-size: the sweep in {folder} was cut into {cut}; resume "
-                         "it with the same (or no) --chunk-size")
+        if stored:
+            raise InputError(f"--chunk-size: the sweep in {folder} was cut into chunks of "
+                             f"{stored} runs; resume it with the same (or no) --chunk-size")
+        raise InputError(f"--chunk-size: the sweep in {folder} was cut into each "
+                         "controller's default chunks; resume it without --chunk-size")
     return (None if sizes is not None else stored), sizes
 
 
@@ -413,7 +415,7 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
                    else (None, False))
     try:
         if client is not None and given_workers is None:   # chunks for the cluster's workers
-            workers = max(1, len(client.scheduler_info().get("workers", {})))
+            workers = _cluster_workers(client, connect_timeout)
         checked, design, manifest, identity, column_types, size, sizes = _plan(
             checked, folder, resume, chunk_size, workers)
     except BaseException:
@@ -550,6 +552,15 @@ def _connect(scheduler, timeout: float):
                          f"{e}") from None
 
 
+def _cluster_workers(client, timeout: float) -> int:
+    """The cluster's workers, waiting up to ``timeout`` s for a first one
+    (a cluster just started may have none yet); at least 1."""
+    if not client.nthreads():
+        with contextlib.suppress(TimeoutError, OSError):
+            client.wait_for_workers(1, timeout=timeout)
+    return max(1, len(client.nthreads()))
+
+
 def _run_dask(client, tasks, write, bar) -> int:
     from dask.distributed import as_completed
 
@@ -560,7 +571,7 @@ def _run_dask(client, tasks, write, bar) -> int:
         rows = future.result()
         write(futures[future], rows)
         bar.update(len(rows))
-    return len(client.scheduler_info().get("workers", {}))
+    return len(client.nthreads())
 
 
 def _combine(folder: Path, bounds, column_types) -> dict:
