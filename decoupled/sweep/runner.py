@@ -88,11 +88,6 @@ def default_workers() -> int:
                else os.cpu_count() or 1)
 
 
-def default_chunk_size(checked: CheckedSpec, total: int, workers: int) -> int:
-    """The arm loop's chunk size (one run at a time): :func:`simulate_chunk_size`."""
-    return simulate_chunk_size(total, workers)
-
-
 def batched_chunk_size(runs: int, workers: int) -> int:
     """Large batches — a batch's cost per run falls with its size (a step
     costs about 85 µs plus 0.15–0.3 µs per run) — one chunk per worker, 16
@@ -101,8 +96,8 @@ def batched_chunk_size(runs: int, workers: int) -> int:
 
 
 def simulate_chunk_size(runs: int, workers: int) -> int:
-    """About four chunks per worker, 1 to 64 runs each: balanced, and a
-    killed sweep loses little."""
+    """About four chunks per worker, 1 to 64 runs each, for runs made one at a
+    time (``simulate()``, the arm): balanced, and a killed sweep loses little."""
     return min(64, max(1, math.ceil(runs / (4 * workers))))
 
 
@@ -251,8 +246,7 @@ def _stored_sizes(manifest: dict, folder: Path, chunk_size: int | None
         sizes = None if sizes is None else {str(k): int(v) for k, v in sizes.items()}
         if stored is None and sizes is None:
             raise KeyError("chunk_size")
-        if any(n < 1 for n in [*([stored] if stored is not None else []),
-                               *(sizes or {}).values()]):
+        if any(n is not None and n < 1 for n in (stored, *(sizes or {}).values())):
             raise ValueError("a chunk size below 1")
     except (AttributeError, KeyError, TypeError, ValueError) as e:
         raise InputError(f"cannot read {path}: no valid chunk_size ({e!r})") from None
@@ -360,17 +354,16 @@ def _plan(checked: CheckedSpec, folder: Path, resume: bool, chunk_size: int | No
         batch = stored_sizes or stored_size or {
             name: chunk_size or batched_chunk_size(stop - start, workers)
             for name, start, stop in design.controller_ranges()}
-        checked = dataclasses.replace(checked, engines=controller_engines(checked, batch))
+        checked = dataclasses.replace(checked, engines=controller_engines(checked, batch, design))
     column_types = results_table.columns(checked, _actuators(checked))
     identity = _identity(checked, column_types, total)
     if manifest is not None:
         _check_same_sweep(manifest, identity, folder, checked.describe())
-    if manifest is not None:
         size, sizes = stored_size, stored_sizes
     elif checked.loop == "joint":
         size, sizes = chunk_size, chunk_sizes(checked, design, workers, chunk_size)
     else:
-        size, sizes = chunk_size or default_chunk_size(checked, total, workers), None
+        size, sizes = chunk_size or simulate_chunk_size(total, workers), None
     return checked, design, manifest, identity, column_types, size, sizes
 
 
@@ -390,7 +383,8 @@ def run_sweep(checked: CheckedSpec, folder, *, workers: int | None = None,
         scheduler: a ``dask.distributed`` scheduler address (or Client)
             instead of local processes.
         resume: finish the sweep already in ``folder``.
-        chunk_size: runs per chunk (default: see :func:`default_chunk_size`).
+        chunk_size: runs per chunk (default: see :func:`chunk_sizes`, and
+            for the arm :func:`simulate_chunk_size`).
         progress: a tqdm progress bar on stderr (runs, runs/s, time left).
         connect_timeout: seconds to wait for the Dask scheduler.
 

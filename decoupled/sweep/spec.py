@@ -369,7 +369,7 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
                          + ", ".join(ENGINES))
     if spec.loop == "joint":
         _check_auto_options(spec, label, given)
-        spec = dataclasses.replace(spec, engine=resolve_engine(spec, resolved, given))
+        spec = dataclasses.replace(spec, engine=resolve_engine(spec, given))
     if spec.loop == "joint" and spec.engine == "batched":
         for name in resolved:
             if not _has_batched_law(name):
@@ -411,7 +411,7 @@ def check_spec(spec: SweepSpec, labels: dict | None = None,
     return dataclasses.replace(checked, engines=controller_engines(checked))
 
 
-def resolve_engine(spec: SweepSpec, controller_names, given=frozenset()) -> str:
+def resolve_engine(spec: SweepSpec, given=frozenset()) -> str:
     """``spec``'s joint-loop engine once its options are read: "auto"
     becomes "batched" if a batched option (:data:`BATCHED_OPTIONS`) is given
     or set, "simulate" if ``max_wall_time`` is; otherwise it stays "auto"
@@ -451,7 +451,7 @@ def _has_batched_law(name: str) -> bool:
 MAX_BATCH = 1024
 
 
-def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH
+def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH, design=None
                        ) -> tuple[tuple[str, str], ...]:
     """(controller, engine) for each controller of a joint-loop sweep: its
     engine, or for "auto" "batched" where a batch of its runs — all of them,
@@ -460,7 +460,7 @@ def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH
     ``simulate()`` a run) where it holds fewer and a C compiler is found;
     "batched" without one; "simulate" always for a controller without a
     batched law. A batch costs its steps whatever its size, a ``simulate()``
-    its run."""
+    its run. ``design``: the sweep's SweepDesign, if made already."""
     engine = checked.spec.engine
     if engine != "auto":
         return tuple((name, engine) for name in checked.controllers)
@@ -469,7 +469,9 @@ def controller_engines(checked: CheckedSpec, batch: int | dict = MAX_BATCH
     from decoupled.sweep.design import SweepDesign
 
     native = check_engine("auto", default_simulator_config()) == "native"
-    runs = {name: stop - start for name, start, stop in SweepDesign(checked).controller_ranges()}
+    if design is None:
+        design = SweepDesign(checked)
+    runs = {name: stop - start for name, start, stop in design.controller_ranges()}
     size = batch if isinstance(batch, dict) else dict.fromkeys(runs, batch)
 
     def engine_of(name):
@@ -530,7 +532,6 @@ def _check_counts(spec: SweepSpec, label):
 def _check_options(spec: SweepSpec, label, given):
     """An option that does not apply to the loop or engine must keep its
     default (it would be ignored)."""
-    defaults = SweepSpec()
     applies = run_options(spec)
     engine = ("the arm loop" if spec.loop == "arm" else
               "engine simulate" if spec.engine == "simulate" else "the batched engine")
@@ -543,8 +544,7 @@ def _check_options(spec: SweepSpec, label, given):
                             "a per-run wall-time budget",
            "allow_coupled": "the joint loop has no multibody model to check"}
     for name in OPTIONS:
-        if name not in applies and (name in given
-                                    or getattr(spec, name) != getattr(defaults, name)):
+        if name not in applies and _option_set(spec, name, given):
             where = "the joint loop" if name == "allow_coupled" else engine
             raise InputError(f"{label(name)} does not apply to {where}: {why[name]}")
 
